@@ -1,0 +1,72 @@
+//! Sparse direct solvers behind one trait (SPEC §2: "Linear systems: sparse direct LU. The
+//! default is faer's sparse LU; UMFPACK ... is the reference it is cross-checked against").
+
+use crate::sparse::CscMatrix;
+
+pub mod faer_lu;
+#[cfg(feature = "umfpack")]
+pub mod umfpack;
+
+/// Why a factorisation or solve failed.
+#[derive(Debug, thiserror::Error)]
+pub enum LinearSolverError {
+    #[error("{solver}: matrix is singular or numerically singular ({detail})")]
+    Singular { solver: &'static str, detail: String },
+    #[error("{solver}: out of memory while factorising a {n}×{n} matrix")]
+    OutOfMemory { solver: &'static str, n: usize },
+    #[error("{solver}: solve called before a successful factorisation")]
+    NotFactored { solver: &'static str },
+    #[error("{solver}: {detail}")]
+    Backend { solver: &'static str, detail: String },
+    #[error("unknown linear solver `{0}`; allowed: {1}")]
+    Unknown(String, String),
+}
+
+/// Wall-clock seconds spent in the last calls, for the harness' timing columns.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SolverTimings {
+    /// Symbolic analysis (ordering, elimination tree); zero when it was reused.
+    pub symbolic_s: f64,
+    /// Numeric factorisation.
+    pub numeric_s: f64,
+    /// Triangular solves of the last `solve_in_place`.
+    pub solve_s: f64,
+}
+
+/// A direct solver: factor `A` once, then solve for as many right-hand sides as needed.
+///
+/// `factor` keeps the symbolic analysis while the matrix' pattern is the same `Arc`
+/// (pointer identity), so a Newton iteration pays the ordering once per mesh.
+pub trait LinearSolver: Send {
+    fn name(&self) -> &'static str;
+    fn factor(&mut self, a: &CscMatrix) -> Result<(), LinearSolverError>;
+    /// Overwrites `rhs` with `A⁻¹ rhs` for the last factored `A`.
+    fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<(), LinearSolverError>;
+    fn timings(&self) -> SolverTimings;
+}
+
+/// Names accepted by [`solver_by_name`].
+pub fn available_solvers() -> Vec<&'static str> {
+    let mut v = vec!["faer"];
+    if cfg!(feature = "umfpack") {
+        v.push("umfpack");
+    }
+    v
+}
+
+/// The default back end (faer's sparse LU).
+pub fn default_solver() -> Box<dyn LinearSolver> {
+    Box::new(faer_lu::FaerLu::new())
+}
+
+pub fn solver_by_name(name: &str) -> Result<Box<dyn LinearSolver>, LinearSolverError> {
+    match name {
+        "faer" => Ok(Box::new(faer_lu::FaerLu::new())),
+        #[cfg(feature = "umfpack")]
+        "umfpack" => Ok(Box::new(umfpack::Umfpack::new())),
+        _ => Err(LinearSolverError::Unknown(
+            name.to_string(),
+            available_solvers().join(", "),
+        )),
+    }
+}
