@@ -2,3 +2,4 @@
 //! the comparison of two runs, and the `eulerfsi` binary.
 
 pub mod results;
+pub mod suites;

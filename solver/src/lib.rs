@@ -5,9 +5,20 @@
 //! `shared/SPEC.md` for the model and the readings this code fixes.
 //!
 //! One module per idea: [`mesh`] (quadrilateral meshes and hierarchical refinement),
-//! [`quadrature`] and [`element`] (reference elements Q2 and non-parametric P1disc),
-//! [`dofmap`], [`assembly`], the physics terms, [`newton`], [`linsolve`] (sparse LU back
-//! ends behind one trait).
+//! [`quadrature`], [`element`] (Q2 and non-parametric P1disc) and [`geometry`] (the cell
+//! map), [`dofmap`] and [`assembly`], the physics terms ([`navier_stokes`]), [`newton`],
+//! [`linsolve`] (sparse LU back ends behind one trait), [`flow`] (a steady flow problem)
+//! and [`norms`] (error norms for verification).
 
+pub mod assembly;
+pub mod dofmap;
+pub mod element;
+pub mod flow;
+pub mod geometry;
 pub mod linsolve;
+pub mod mesh;
+pub mod navier_stokes;
+pub mod newton;
+pub mod norms;
+pub mod quadrature;
 pub mod sparse;

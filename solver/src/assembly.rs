@@ -1,0 +1,205 @@
+//! Global assembly of residuals and Jacobians from cell kernels.
+//!
+//! The sparsity pattern is built once per mesh and dof map, together with a scatter table
+//! that gives, for every cell and every local (row, column) pair, the position of that entry
+//! in the CSC value array: filling the matrix then needs no search (issue #2).
+//!
+//! Constrained dofs (Dirichlet values, the pinned pressure) are handled by row replacement:
+//! their rows receive no cell contributions, a one on the diagonal, and a zero residual —
+//! Newton starts from a vector that already satisfies the constraints, so every correction
+//! keeps them.
+
+use std::sync::Arc;
+
+use crate::dofmap::DofMap;
+use crate::geometry::{CellGeometry, PointGeometry};
+use crate::mesh::QuadMesh;
+use crate::quadrature::QuadratureRule;
+use crate::sparse::{CscMatrix, SparsityPattern};
+
+/// What a cell kernel sees of its cell.
+pub struct CellContext<'a> {
+    pub cell: usize,
+    pub points: &'a [PointGeometry],
+    /// Q2 values at the points (same for every cell).
+    pub q2_values: &'a [[f64; 9]],
+    /// Centre of the cell for the non-parametric P1 basis.
+    pub centre: [f64; 2],
+}
+
+/// A term of the weak form restricted to one cell: it gives its local residual and, when
+/// asked, its local Jacobian ∂R_i/∂x_j (row-major, `local_len()²`).
+pub trait CellKernel: Sync {
+    fn local_len(&self) -> usize;
+    fn evaluate(&self, ctx: &CellContext, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>);
+}
+
+/// Assembles kernels over a fixed mesh and dof map.
+pub struct Assembler {
+    pub dofs: DofMap,
+    pub geometry: CellGeometry,
+    pub pattern: Arc<SparsityPattern>,
+    cell_dofs: Vec<usize>,
+    scatter: Vec<u32>,
+    diagonal: Vec<usize>,
+    constrained: Vec<bool>,
+}
+
+impl Assembler {
+    /// Builds the pattern, the scatter table and the geometry for the rule `rule`.
+    pub fn new(mesh: &QuadMesh, dofs: DofMap, rule: QuadratureRule) -> Self {
+        let nloc = dofs.local_len();
+        let nc = dofs.n_cells;
+        let mut cell_dofs = vec![0; nc * nloc];
+        for c in 0..nc {
+            dofs.cell_dofs(c, &mut cell_dofs[c * nloc..(c + 1) * nloc]);
+        }
+        // Columns: every dof couples with every dof of every cell it belongs to.
+        let mut columns: Vec<Vec<usize>> = vec![Vec::new(); dofs.n_dofs];
+        for c in 0..nc {
+            let ld = &cell_dofs[c * nloc..(c + 1) * nloc];
+            for &j in ld {
+                columns[j].extend_from_slice(ld);
+            }
+        }
+        for (j, col) in columns.iter_mut().enumerate() {
+            col.push(j); // the diagonal is always present (constraint rows need it)
+        }
+        let pattern = SparsityPattern::from_columns(dofs.n_dofs, columns);
+        assert!(
+            pattern.nnz() < u32::MAX as usize,
+            "scatter table uses u32 positions"
+        );
+        let mut scatter = vec![0u32; nc * nloc * nloc];
+        for c in 0..nc {
+            let ld = &cell_dofs[c * nloc..(c + 1) * nloc];
+            for (i, &gi) in ld.iter().enumerate() {
+                for (j, &gj) in ld.iter().enumerate() {
+                    scatter[(c * nloc + i) * nloc + j] =
+                        pattern.position(gi, gj).expect("entry is in the pattern") as u32;
+                }
+            }
+        }
+        let diagonal = (0..dofs.n_dofs)
+            .map(|i| pattern.position(i, i).expect("diagonal in pattern"))
+            .collect();
+        let geometry = CellGeometry::new(mesh, rule);
+        let n = dofs.n_dofs;
+        Self {
+            dofs,
+            geometry,
+            pattern: Arc::new(pattern),
+            cell_dofs,
+            scatter,
+            diagonal,
+            constrained: vec![false; n],
+        }
+    }
+
+    pub fn n_dofs(&self) -> usize {
+        self.dofs.n_dofs
+    }
+
+    /// Marks the rows of these dofs as constrained (Dirichlet / pinned).
+    pub fn set_constrained(&mut self, dofs: &[usize]) {
+        self.constrained.iter_mut().for_each(|c| *c = false);
+        for &d in dofs {
+            self.constrained[d] = true;
+        }
+    }
+
+    pub fn is_constrained(&self, dof: usize) -> bool {
+        self.constrained[dof]
+    }
+
+    /// Global dofs of cell `c`.
+    pub fn cell_dofs(&self, c: usize) -> &[usize] {
+        let nloc = self.dofs.local_len();
+        &self.cell_dofs[c * nloc..(c + 1) * nloc]
+    }
+
+    fn context(&self, c: usize) -> CellContext<'_> {
+        CellContext {
+            cell: c,
+            points: self.geometry.cell(c),
+            q2_values: &self.geometry.tables.values,
+            centre: self.geometry.centres[c],
+        }
+    }
+
+    /// The global residual R(x) (constrained rows are zero).
+    pub fn residual(&self, kernel: &dyn CellKernel, x: &[f64], r: &mut [f64]) {
+        let nloc = self.dofs.local_len();
+        assert_eq!(kernel.local_len(), nloc);
+        r.iter_mut().for_each(|v| *v = 0.0);
+        let mut x_loc = vec![0.0; nloc];
+        let mut r_loc = vec![0.0; nloc];
+        for c in 0..self.dofs.n_cells {
+            let ld = self.cell_dofs(c);
+            for (k, &g) in ld.iter().enumerate() {
+                x_loc[k] = x[g];
+            }
+            r_loc.iter_mut().for_each(|v| *v = 0.0);
+            kernel.evaluate(&self.context(c), &x_loc, &mut r_loc, None);
+            for (k, &g) in ld.iter().enumerate() {
+                r[g] += r_loc[k];
+            }
+        }
+        for (i, &c) in self.constrained.iter().enumerate() {
+            if c {
+                r[i] = 0.0;
+            }
+        }
+    }
+
+    /// The global residual R(x) and Jacobian ∂R/∂x, written into `jac` (whose pattern must
+    /// be `self.pattern`).
+    pub fn residual_and_jacobian(
+        &self,
+        kernel: &dyn CellKernel,
+        x: &[f64],
+        r: &mut [f64],
+        jac: &mut CscMatrix,
+    ) {
+        let nloc = self.dofs.local_len();
+        assert_eq!(kernel.local_len(), nloc);
+        assert!(Arc::ptr_eq(&jac.pattern, &self.pattern));
+        r.iter_mut().for_each(|v| *v = 0.0);
+        jac.values.iter_mut().for_each(|v| *v = 0.0);
+        let mut x_loc = vec![0.0; nloc];
+        let mut r_loc = vec![0.0; nloc];
+        let mut j_loc = vec![0.0; nloc * nloc];
+        for c in 0..self.dofs.n_cells {
+            let ld = self.cell_dofs(c);
+            for (k, &g) in ld.iter().enumerate() {
+                x_loc[k] = x[g];
+            }
+            r_loc.iter_mut().for_each(|v| *v = 0.0);
+            j_loc.iter_mut().for_each(|v| *v = 0.0);
+            kernel.evaluate(&self.context(c), &x_loc, &mut r_loc, Some(&mut j_loc));
+            let sc = &self.scatter[c * nloc * nloc..(c + 1) * nloc * nloc];
+            for (i, &gi) in ld.iter().enumerate() {
+                if self.constrained[gi] {
+                    continue;
+                }
+                r[gi] += r_loc[i];
+                let row = &j_loc[i * nloc..(i + 1) * nloc];
+                let pos = &sc[i * nloc..(i + 1) * nloc];
+                for (v, &p) in row.iter().zip(pos) {
+                    jac.values[p as usize] += v;
+                }
+            }
+        }
+        for (i, &c) in self.constrained.iter().enumerate() {
+            if c {
+                r[i] = 0.0;
+                jac.values[self.diagonal[i]] = 1.0;
+            }
+        }
+    }
+
+    /// A zero matrix on this assembler's pattern.
+    pub fn new_matrix(&self) -> CscMatrix {
+        CscMatrix::zeros(self.pattern.clone())
+    }
+}

@@ -1,0 +1,481 @@
+//! Quadrilateral meshes and their hierarchical refinement (thesis §2.4, SPEC §2).
+//!
+//! Level L+1 is level L with every cell split in four through its edge midpoints and its
+//! centre. A boundary edge belongs to a named boundary part; where that part carries an exact
+//! curve (a circular arc), new boundary nodes are projected onto it, so that refinement
+//! converges to the true domain instead of to the coarse polygon.
+
+use std::collections::HashMap;
+
+/// The exact shape of a boundary part, used to place refined boundary nodes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Curve {
+    /// A straight segment: midpoints stay where linear interpolation puts them.
+    Straight,
+    /// A circle (arc) of the given centre and radius: nodes are projected radially.
+    Circle { centre: [f64; 2], radius: f64 },
+}
+
+impl Curve {
+    /// The point of the curve that represents `p` (identity for straight parts).
+    pub fn project(&self, p: [f64; 2]) -> [f64; 2] {
+        match self {
+            Curve::Straight => p,
+            Curve::Circle { centre, radius } => {
+                let (dx, dy) = (p[0] - centre[0], p[1] - centre[1]);
+                let r = (dx * dx + dy * dy).sqrt();
+                [centre[0] + radius * dx / r, centre[1] + radius * dy / r]
+            }
+        }
+    }
+}
+
+/// A named part of the boundary ("left", "inflow", "cylinder", …).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundaryPart {
+    pub name: String,
+    pub curve: Curve,
+}
+
+/// A conforming quadrilateral mesh. Cells list their vertices counter-clockwise; the local
+/// edge k joins vertices k and k+1 (mod 4), matching the Q2 node order of `element`.
+#[derive(Debug, Clone)]
+pub struct QuadMesh {
+    pub vertices: Vec<[f64; 2]>,
+    pub cells: Vec<[usize; 4]>,
+    /// Unique edges as vertex pairs (smaller index first).
+    pub edges: Vec<[usize; 2]>,
+    /// For each cell, its four edges in local order.
+    pub cell_edges: Vec<[usize; 4]>,
+    /// For each edge, the boundary part it lies on (None for interior edges).
+    pub edge_boundary: Vec<Option<usize>>,
+    pub boundary_parts: Vec<BoundaryPart>,
+}
+
+/// Why a coarse mesh was rejected.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum MeshError {
+    #[error("cell {cell} is not counter-clockwise or is degenerate (signed area {area:.3e})")]
+    Orientation { cell: usize, area: f64 },
+    #[error("edge ({a}, {b}) is shared by more than two cells")]
+    NonManifold { a: usize, b: usize },
+    #[error("boundary edge ({a}, {b}) has no boundary part assigned")]
+    UnmarkedBoundary { a: usize, b: usize },
+    #[error("edge ({a}, {b}) was marked as boundary but is not on the boundary")]
+    NotABoundaryEdge { a: usize, b: usize },
+    #[error("vertex index {index} out of range (mesh has {count} vertices)")]
+    VertexIndex { index: usize, count: usize },
+}
+
+impl QuadMesh {
+    /// Builds the edge topology of a coarse mesh. `boundary_edges` gives each boundary edge
+    /// (as a vertex pair, any order) with the index of its part in `boundary_parts`.
+    pub fn new(
+        vertices: Vec<[f64; 2]>,
+        cells: Vec<[usize; 4]>,
+        boundary_parts: Vec<BoundaryPart>,
+        boundary_edges: &[([usize; 2], usize)],
+    ) -> Result<Self, MeshError> {
+        let nv = vertices.len();
+        for c in &cells {
+            for &v in c {
+                if v >= nv {
+                    return Err(MeshError::VertexIndex {
+                        index: v,
+                        count: nv,
+                    });
+                }
+            }
+        }
+        let mut edge_index: HashMap<[usize; 2], usize> = HashMap::new();
+        let mut edges = Vec::new();
+        let mut edge_cells: Vec<u8> = Vec::new();
+        let mut cell_edges = Vec::with_capacity(cells.len());
+        for (ci, c) in cells.iter().enumerate() {
+            let area = signed_area(&[
+                vertices[c[0]],
+                vertices[c[1]],
+                vertices[c[2]],
+                vertices[c[3]],
+            ]);
+            if area <= 0.0 {
+                return Err(MeshError::Orientation { cell: ci, area });
+            }
+            let mut ce = [0; 4];
+            for k in 0..4 {
+                let key = edge_key(c[k], c[(k + 1) % 4]);
+                let e = *edge_index.entry(key).or_insert_with(|| {
+                    edges.push(key);
+                    edge_cells.push(0);
+                    edges.len() - 1
+                });
+                edge_cells[e] += 1;
+                if edge_cells[e] > 2 {
+                    return Err(MeshError::NonManifold {
+                        a: key[0],
+                        b: key[1],
+                    });
+                }
+                ce[k] = e;
+            }
+            cell_edges.push(ce);
+        }
+        let mut edge_boundary = vec![None; edges.len()];
+        for (pair, part) in boundary_edges {
+            let key = edge_key(pair[0], pair[1]);
+            match edge_index.get(&key) {
+                Some(&e) if edge_cells[e] == 1 => edge_boundary[e] = Some(*part),
+                _ => {
+                    return Err(MeshError::NotABoundaryEdge {
+                        a: key[0],
+                        b: key[1],
+                    })
+                }
+            }
+        }
+        for (e, &n) in edge_cells.iter().enumerate() {
+            if n == 1 && edge_boundary[e].is_none() {
+                return Err(MeshError::UnmarkedBoundary {
+                    a: edges[e][0],
+                    b: edges[e][1],
+                });
+            }
+        }
+        Ok(Self {
+            vertices,
+            cells,
+            edges,
+            cell_edges,
+            edge_boundary,
+            boundary_parts,
+        })
+    }
+
+    /// The rectangle [x0, x1] × [y0, y1] as nx × ny equal cells, with boundary parts
+    /// "bottom", "right", "top", "left" (indices 0..4).
+    pub fn rectangle(x: [f64; 2], y: [f64; 2], nx: usize, ny: usize) -> Self {
+        let mut vertices = Vec::with_capacity((nx + 1) * (ny + 1));
+        for j in 0..=ny {
+            for i in 0..=nx {
+                vertices.push([
+                    x[0] + (x[1] - x[0]) * i as f64 / nx as f64,
+                    y[0] + (y[1] - y[0]) * j as f64 / ny as f64,
+                ]);
+            }
+        }
+        let id = |i: usize, j: usize| j * (nx + 1) + i;
+        let mut cells = Vec::with_capacity(nx * ny);
+        for j in 0..ny {
+            for i in 0..nx {
+                cells.push([id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        let mut bnd = Vec::new();
+        for i in 0..nx {
+            bnd.push(([id(i, 0), id(i + 1, 0)], 0));
+            bnd.push(([id(i, ny), id(i + 1, ny)], 2));
+        }
+        for j in 0..ny {
+            bnd.push(([id(nx, j), id(nx, j + 1)], 1));
+            bnd.push(([id(0, j), id(0, j + 1)], 3));
+        }
+        let parts = ["bottom", "right", "top", "left"]
+            .iter()
+            .map(|n| BoundaryPart {
+                name: n.to_string(),
+                curve: Curve::Straight,
+            })
+            .collect();
+        Self::new(vertices, cells, parts, &bnd).expect("a rectangle is a valid mesh")
+    }
+
+    /// The unit square at level L: 2^L × 2^L cells, made by L refinements of one cell.
+    pub fn unit_square(level: usize) -> Self {
+        Self::rectangle([0.0, 1.0], [0.0, 1.0], 1, 1).refined(level)
+    }
+
+    /// The square [−1, 1]² at level L (2^L × 2^L cells; level 1 = 2 × 2, thesis Table 4.1).
+    pub fn square_pm1(level: usize) -> Self {
+        Self::rectangle([-1.0, 1.0], [-1.0, 1.0], 1, 1).refined(level)
+    }
+
+    pub fn n_cells(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// Index of a boundary part by name.
+    pub fn boundary_part(&self, name: &str) -> Option<usize> {
+        self.boundary_parts.iter().position(|p| p.name == name)
+    }
+
+    /// Position of the midpoint node of edge `e`: on the exact curve for curved boundary
+    /// edges (isoparametric Q2, SPEC §2), the straight midpoint otherwise.
+    pub fn edge_midpoint(&self, e: usize) -> [f64; 2] {
+        let [a, b] = self.edges[e];
+        let (pa, pb) = (self.vertices[a], self.vertices[b]);
+        let mid = [0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])];
+        match self.edge_boundary[e] {
+            Some(part) => self.boundary_parts[part].curve.project(mid),
+            None => mid,
+        }
+    }
+
+    /// The 9 geometry nodes of a cell in Q2 local order. The centre is placed by transfinite
+    /// (Gordon–Hall) blending, ½ Σ midpoints − ¼ Σ vertices, which is the bilinear centre on
+    /// straight cells and follows a curved edge otherwise.
+    pub fn cell_geometry(&self, c: usize) -> [[f64; 2]; 9] {
+        let mut g = [[0.0; 2]; 9];
+        for k in 0..4 {
+            g[k] = self.vertices[self.cells[c][k]];
+            g[4 + k] = self.edge_midpoint(self.cell_edges[c][k]);
+        }
+        for d in 0..2 {
+            g[8][d] = 0.5 * (g[4][d] + g[5][d] + g[6][d] + g[7][d])
+                - 0.25 * (g[0][d] + g[1][d] + g[2][d] + g[3][d]);
+        }
+        g
+    }
+
+    /// One level of uniform refinement: each cell into four, numbered so that the children
+    /// of cell c are 4c..4c+4 (vertex k of the parent is vertex k of child k).
+    pub fn refine(&self) -> Self {
+        let nv = self.vertices.len();
+        let ne = self.edges.len();
+        let mut vertices = self.vertices.clone();
+        vertices.reserve(ne + self.cells.len());
+        for e in 0..ne {
+            vertices.push(self.edge_midpoint(e));
+        }
+        for c in 0..self.cells.len() {
+            vertices.push(self.cell_geometry(c)[8]);
+        }
+        let mut cells = Vec::with_capacity(4 * self.cells.len());
+        for (c, cell) in self.cells.iter().enumerate() {
+            let m: Vec<usize> = (0..4).map(|k| nv + self.cell_edges[c][k]).collect();
+            let z = nv + ne + c;
+            // child k keeps parent vertex k; its local vertex 0 is that vertex so that
+            // orientation is preserved.
+            cells.push([cell[0], m[0], z, m[3]]);
+            cells.push([m[0], cell[1], m[1], z]);
+            cells.push([z, m[1], cell[2], m[2]]);
+            cells.push([m[3], z, m[2], cell[3]]);
+        }
+        let mut bnd = Vec::new();
+        for (e, part) in self.edge_boundary.iter().enumerate() {
+            if let Some(part) = part {
+                let [a, b] = self.edges[e];
+                bnd.push(([a, nv + e], *part));
+                bnd.push(([nv + e, b], *part));
+            }
+        }
+        Self::new(vertices, cells, self.boundary_parts.clone(), &bnd)
+            .expect("refinement of a valid mesh is valid")
+    }
+
+    /// `levels` successive refinements.
+    pub fn refined(&self, levels: usize) -> Self {
+        let mut m = self.clone();
+        for _ in 0..levels {
+            m = m.refine();
+        }
+        m
+    }
+
+    /// Moves every vertex that is not on the boundary by `map`, for the distorted-mesh
+    /// variants of the verification suites. Boundary vertices stay put.
+    pub fn perturb_interior(&mut self, map: impl Fn([f64; 2]) -> [f64; 2]) {
+        let mut on_boundary = vec![false; self.vertices.len()];
+        for (e, b) in self.edge_boundary.iter().enumerate() {
+            if b.is_some() {
+                on_boundary[self.edges[e][0]] = true;
+                on_boundary[self.edges[e][1]] = true;
+            }
+        }
+        for (v, p) in self.vertices.iter_mut().enumerate() {
+            if !on_boundary[v] {
+                *p = map(*p);
+            }
+        }
+    }
+
+    /// The smoothly distorted unit square used by the MMS suites: interior vertices of the
+    /// level-L mesh moved by x += 0.05 s + 0.015 t, y += −0.04 s + 0.02 t with
+    /// s = sin(2πx) sin(2πy), t = sin(πx) sin(3πy)
+    /// (a smooth, injective map; the cells become general, non-affine quadrilaterals).
+    pub fn distorted_unit_square(level: usize) -> Self {
+        let mut m = Self::unit_square(level);
+        use std::f64::consts::PI;
+        m.perturb_interior(|[x, y]| {
+            let s = (2.0 * PI * x).sin() * (2.0 * PI * y).sin();
+            let t = (PI * x).sin() * (3.0 * PI * y).sin();
+            [x + 0.05 * s + 0.015 * t, y - 0.04 * s + 0.02 * t]
+        });
+        m
+    }
+
+    /// Largest cell diameter (longest diagonal), the h of the convergence tables.
+    pub fn h_max(&self) -> f64 {
+        self.cells
+            .iter()
+            .map(|c| {
+                let d = |a: usize, b: usize| {
+                    let (p, q) = (self.vertices[a], self.vertices[b]);
+                    ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()
+                };
+                d(c[0], c[2]).max(d(c[1], c[3]))
+            })
+            .fold(0.0, f64::max)
+    }
+}
+
+fn edge_key(a: usize, b: usize) -> [usize; 2] {
+    if a < b {
+        [a, b]
+    } else {
+        [b, a]
+    }
+}
+
+/// Signed area of a quadrilateral (shoelace), positive for counter-clockwise vertices.
+pub fn signed_area(p: &[[f64; 2]; 4]) -> f64 {
+    let mut a = 0.0;
+    for k in 0..4 {
+        let (q, r) = (p[k], p[(k + 1) % 4]);
+        a += q[0] * r[1] - r[0] * q[1];
+    }
+    0.5 * a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unit_square_levels_have_the_expected_counts() {
+        for level in 0..5 {
+            let m = QuadMesh::unit_square(level);
+            let n = 1usize << level;
+            assert_eq!(m.n_cells(), n * n);
+            assert_eq!(m.vertices.len(), (n + 1) * (n + 1));
+            assert_eq!(m.edges.len(), 2 * n * (n + 1));
+            let area: f64 = m
+                .cells
+                .iter()
+                .map(|c| signed_area(&c.map(|v| m.vertices[v])))
+                .sum();
+            assert!((area - 1.0).abs() < 1e-14);
+            assert!((m.h_max() - 2f64.sqrt() / n as f64).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn refinement_works_from_an_unstructured_coarse_mesh() {
+        // A non-rectangular coarse mesh: three quads around one interior vertex (3), one of
+        // them given with a bad vertex order first, which must be rejected.
+        let v = vec![
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [1.3, 0.8],
+            [0.5, 0.5],
+            [0.9, 1.5],
+            [-0.1, 1.2],
+            [-0.4, 0.5],
+        ];
+        let parts = vec![BoundaryPart {
+            name: "wall".into(),
+            curve: Curve::Straight,
+        }];
+        let bad = vec![[0, 1, 2, 3], [3, 2, 4, 5], [6, 5, 3, 0]];
+        assert!(matches!(
+            QuadMesh::new(v.clone(), bad, parts.clone(), &[]),
+            Err(MeshError::Orientation { cell: 2, .. })
+        ));
+        let cells = vec![[0, 1, 2, 3], [3, 2, 4, 5], [6, 0, 3, 5]];
+        let bnd = [
+            ([0, 1], 0),
+            ([1, 2], 0),
+            ([2, 4], 0),
+            ([4, 5], 0),
+            ([5, 6], 0),
+            ([6, 0], 0),
+        ];
+        let coarse = QuadMesh::new(v, cells, parts, &bnd).expect("valid coarse mesh");
+        let area0: f64 = coarse
+            .cells
+            .iter()
+            .map(|c| signed_area(&c.map(|v| coarse.vertices[v])))
+            .sum();
+        let fine = coarse.refined(2);
+        assert_eq!(fine.n_cells(), 3 * 16);
+        let area: f64 = fine
+            .cells
+            .iter()
+            .map(|c| signed_area(&c.map(|v| fine.vertices[v])))
+            .sum();
+        assert!((area - area0).abs() < 1e-13);
+        let n_bnd = fine.edge_boundary.iter().filter(|b| b.is_some()).count();
+        assert_eq!(n_bnd, 6 * 4);
+    }
+
+    #[test]
+    fn curved_boundary_nodes_are_projected_onto_the_circle() {
+        // An annulus quarter: one cell, inner radius 1, outer radius 2.
+        let v = vec![[1.0, 0.0], [2.0, 0.0], [0.0, 2.0], [0.0, 1.0]];
+        let parts = vec![
+            BoundaryPart {
+                name: "straight".into(),
+                curve: Curve::Straight,
+            },
+            BoundaryPart {
+                name: "outer".into(),
+                curve: Curve::Circle {
+                    centre: [0.0, 0.0],
+                    radius: 2.0,
+                },
+            },
+            BoundaryPart {
+                name: "inner".into(),
+                curve: Curve::Circle {
+                    centre: [0.0, 0.0],
+                    radius: 1.0,
+                },
+            },
+        ];
+        let bnd = [([0, 1], 0), ([1, 2], 1), ([2, 3], 0), ([3, 0], 2)];
+        let m = QuadMesh::new(v, vec![[0, 1, 2, 3]], parts, &bnd)
+            .unwrap()
+            .refined(3);
+        for (e, b) in m.edge_boundary.iter().enumerate() {
+            let r_expect = match b {
+                Some(1) => 2.0,
+                Some(2) => 1.0,
+                _ => continue,
+            };
+            for p in [
+                m.vertices[m.edges[e][0]],
+                m.vertices[m.edges[e][1]],
+                m.edge_midpoint(e),
+            ] {
+                let r = (p[0] * p[0] + p[1] * p[1]).sqrt();
+                assert!((r - r_expect).abs() < 1e-14);
+            }
+        }
+    }
+
+    #[test]
+    fn distorted_mesh_is_valid_and_non_affine() {
+        let m = QuadMesh::distorted_unit_square(3);
+        let mut non_parallelograms = 0;
+        for c in &m.cells {
+            let p = c.map(|v| m.vertices[v]);
+            assert!(signed_area(&p) > 0.0);
+            // a parallelogram has p0 + p2 = p1 + p3
+            let d = (p[0][0] + p[2][0] - p[1][0] - p[3][0]).abs()
+                + (p[0][1] + p[2][1] - p[1][1] - p[3][1]).abs();
+            if d > 1e-6 {
+                non_parallelograms += 1;
+            }
+        }
+        assert!(non_parallelograms > m.n_cells() / 2);
+    }
+}

@@ -1,0 +1,207 @@
+//! The incompressible (Navier–)Stokes terms on Q2/P1disc (thesis eqs. (2.1.1)–(2.1.2),
+//! §2.5–2.6), as a cell kernel with its analytic Jacobian.
+//!
+//! Weak form, steady, for test functions (v, q):
+//!
+//! ```text
+//!   R_v = ∫ ν a(u, v) + (u·∇u)·v − p ∇·v − f·v          (momentum)
+//!   R_q = −∫ q ∇·u                                       (continuity)
+//! ```
+//!
+//! with a(u, v) = ∇u : ∇v (gradient form; its natural condition ν ∂ₙu − p n = 0 is the
+//! "do-nothing" outflow of the DFG benchmark) or 2 D(u) : D(v) (symmetric form of SPEC §1,
+//! natural condition σ n = 0). For divergence-free solutions with Dirichlet data both give
+//! the same continuous problem.
+//!
+//! Newton's Jacobian of the convective term (thesis §2.8, here analytic rather than by
+//! finite differences): δ[(u·∇)u] = (δu·∇)u + (u·∇)δu.
+
+use nalgebra::SMatrix;
+
+use crate::assembly::{CellContext, CellKernel};
+use crate::element::p1_disc;
+
+/// Local layout of the flow unknowns in a cell: u₁ (9), u₂ (9), p (3).
+pub const NS_LOCAL: usize = 21;
+const P0: usize = 18;
+
+/// Which bilinear form the viscous term uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ViscousForm {
+    /// ν ∇u : ∇v
+    #[default]
+    Gradient,
+    /// 2ν D(u) : D(v)
+    Symmetric,
+}
+
+/// A body force f(x).
+pub type Forcing = dyn Fn([f64; 2]) -> [f64; 2] + Sync;
+
+/// Steady incompressible flow on one cell.
+pub struct NavierStokes<'f> {
+    pub nu: f64,
+    /// false: Stokes (no convective term).
+    pub convection: bool,
+    pub viscous: ViscousForm,
+    pub forcing: Option<&'f Forcing>,
+}
+
+impl CellKernel for NavierStokes<'_> {
+    fn local_len(&self) -> usize {
+        NS_LOCAL
+    }
+
+    fn evaluate(&self, ctx: &CellContext, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
+        let want_jacobian = jac.is_some();
+        let mut jm = SMatrix::<f64, NS_LOCAL, NS_LOCAL>::zeros();
+        let nu = self.nu;
+        for (q, pg) in ctx.points.iter().enumerate() {
+            let phi = &ctx.q2_values[q];
+            let g = &pg.grad;
+            let w = pg.jxw;
+            let psi = p1_disc::values(pg.x, ctx.centre);
+            // u, ∇u (gu[i][j] = ∂u_i/∂x_j), p at the point
+            let mut u = [0.0; 2];
+            let mut gu = [[0.0; 2]; 2];
+            for a in 0..9 {
+                for i in 0..2 {
+                    let ua = x[9 * i + a];
+                    u[i] += ua * phi[a];
+                    gu[i][0] += ua * g[a][0];
+                    gu[i][1] += ua * g[a][1];
+                }
+            }
+            let p = psi[0] * x[P0] + psi[1] * x[P0 + 1] + psi[2] * x[P0 + 2];
+            let div = gu[0][0] + gu[1][1];
+            let f = self.forcing.map(|f| f(pg.x)).unwrap_or([0.0; 2]);
+            // viscous flux σ_ij = ν ∂_j u_i  or  ν (∂_j u_i + ∂_i u_j)
+            let flux = match self.viscous {
+                ViscousForm::Gradient => [[nu * gu[0][0], nu * gu[0][1]], [nu * gu[1][0], nu * gu[1][1]]],
+                ViscousForm::Symmetric => [
+                    [2.0 * nu * gu[0][0], nu * (gu[0][1] + gu[1][0])],
+                    [nu * (gu[1][0] + gu[0][1]), 2.0 * nu * gu[1][1]],
+                ],
+            };
+            let conv = if self.convection {
+                [
+                    u[0] * gu[0][0] + u[1] * gu[0][1],
+                    u[0] * gu[1][0] + u[1] * gu[1][1],
+                ]
+            } else {
+                [0.0; 2]
+            };
+            for a in 0..9 {
+                for i in 0..2 {
+                    r[9 * i + a] += w
+                        * (flux[i][0] * g[a][0] + flux[i][1] * g[a][1]
+                            + (conv[i] - f[i]) * phi[a]
+                            - p * g[a][i]);
+                }
+            }
+            for k in 0..3 {
+                r[P0 + k] -= w * psi[k] * div;
+            }
+
+            if want_jacobian {
+                // u·∇φ_b, the advective derivative of each trial function
+                let mut adv = [0.0; 9];
+                if self.convection {
+                    for b in 0..9 {
+                        adv[b] = u[0] * g[b][0] + u[1] * g[b][1];
+                    }
+                }
+                for a in 0..9 {
+                    let wa = w * phi[a];
+                    for b in 0..9 {
+                        // ν ∇φ_a·∇φ_b + φ_a (u·∇φ_b), on the diagonal blocks i = k
+                        let diag = w * nu * (g[a][0] * g[b][0] + g[a][1] * g[b][1]) + wa * adv[b];
+                        // (δu·∇)u part: φ_b ∂_k u_i φ_a
+                        let pb = wa * phi[b];
+                        for i in 0..2 {
+                            for k in 0..2 {
+                                let mut v = if i == k { diag } else { 0.0 };
+                                if self.viscous == ViscousForm::Symmetric {
+                                    // ν ∂_i φ_b ∂_k φ_a
+                                    v += w * nu * g[b][i] * g[a][k];
+                                }
+                                if self.convection {
+                                    v += pb * gu[i][k];
+                                }
+                                jm[(9 * i + a, 9 * k + b)] += v;
+                            }
+                        }
+                    }
+                    for k in 0..3 {
+                        let wp = w * psi[k];
+                        for i in 0..2 {
+                            jm[(9 * i + a, P0 + k)] -= wp * g[a][i];
+                            jm[(P0 + k, 9 * i + a)] -= wp * g[a][i];
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(out) = jac {
+            // row-major copy: out[i·n + j] = ∂R_i/∂x_j
+            for i in 0..NS_LOCAL {
+                for j in 0..NS_LOCAL {
+                    out[i * NS_LOCAL + j] += jm[(i, j)];
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::CellGeometry;
+    use crate::mesh::QuadMesh;
+    use crate::quadrature::QuadratureRule;
+
+    /// Central finite differences of the cell residual (thesis eq. (2.8.4)) against the
+    /// analytic Jacobian, on a distorted cell with a non-trivial state.
+    #[test]
+    fn analytic_jacobian_matches_central_differences() {
+        let mesh = QuadMesh::distorted_unit_square(2);
+        let geo = CellGeometry::new(&mesh, QuadratureRule::gauss_square(3));
+        let f = |p: [f64; 2]| [p[0].sin(), p[1] * p[0]];
+        for viscous in [ViscousForm::Gradient, ViscousForm::Symmetric] {
+            let k = NavierStokes {
+                nu: 0.3,
+                convection: true,
+                viscous,
+                forcing: Some(&f),
+            };
+            let c = 5;
+            let ctx = CellContext {
+                cell: c,
+                points: geo.cell(c),
+                q2_values: &geo.tables.values,
+                centre: geo.centres[c],
+            };
+            let x: Vec<f64> = (0..NS_LOCAL).map(|i| ((i * 7 % 11) as f64 - 5.0) * 0.13).collect();
+            let mut r = vec![0.0; NS_LOCAL];
+            let mut jac = vec![0.0; NS_LOCAL * NS_LOCAL];
+            k.evaluate(&ctx, &x, &mut r, Some(&mut jac));
+            let eps = 1e-6;
+            let mut max_err: f64 = 0.0;
+            let scale = jac.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for j in 0..NS_LOCAL {
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[j] += eps;
+                xm[j] -= eps;
+                let (mut rp, mut rm) = (vec![0.0; NS_LOCAL], vec![0.0; NS_LOCAL]);
+                k.evaluate(&ctx, &xp, &mut rp, None);
+                k.evaluate(&ctx, &xm, &mut rm, None);
+                for i in 0..NS_LOCAL {
+                    let fd = (rp[i] - rm[i]) / (2.0 * eps);
+                    max_err = max_err.max((fd - jac[i * NS_LOCAL + j]).abs());
+                }
+            }
+            assert!(max_err / scale < 1e-8, "{viscous:?}: relative FD mismatch {}", max_err / scale);
+        }
+    }
+}
