@@ -1,6 +1,7 @@
 //! The verification suites of `eulerfsi verify` (SPEC §5).
 
 pub mod manufactured;
+pub mod lu_crosscheck;
 pub mod mms;
 
 use eulerfsi::flow::FlowError;
