@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use eulerfsi::flow::{FlowSolution, SteadyFlow, VelocityBc, VelocityData};
 use eulerfsi::geometry::CellGeometry;
-use eulerfsi::linsolve::{solver_by_name, LinearSolver};
+use eulerfsi::linsolve::LinearSolver;
 use eulerfsi::mesh::QuadMesh;
 use eulerfsi::navier_stokes::{Forcing, ViscousForm};
 use eulerfsi::newton::NewtonSettings;
@@ -18,7 +18,7 @@ use eulerfsi::quadrature::QuadratureRule;
 use serde_json::{json, Value};
 
 use super::manufactured as exact;
-use super::{median, HarnessError, Levels};
+use super::{make_solver, median, HarnessError, Levels};
 use crate::results::{Row, SuiteResult};
 
 /// Stokes or steady Navier–Stokes.
@@ -246,7 +246,7 @@ pub fn time_level(sol: &FlowSolution, kind: FlowKind, solver: &str, repeats: usi
         let s = Instant::now();
         asm.residual_and_jacobian(&kernel, &sol.x, &mut r, &mut jac);
         t.assemble.push(s.elapsed().as_secs_f64());
-        let mut lu = solver_by_name(solver)?;
+        let mut lu = make_solver(solver, &sol.disc.assembler.dofs)?;
         let mut rhs = r.clone();
         let s = Instant::now();
         lu.factor(&jac)?;
@@ -278,8 +278,9 @@ pub fn run(cfg: &MmsConfig) -> Result<SuiteResult, HarnessError> {
         let mut last_rates = None;
         for level in cfg.levels.iter() {
             let mesh = mk.mesh(level);
-            let mut lu = solver_by_name(&cfg.solver)?;
             let s = Instant::now();
+            let dofs = eulerfsi::dofmap::DofMap::new(&mesh, &eulerfsi::flow::flow_fields());
+            let mut lu = make_solver(&cfg.solver, &dofs)?;
             let sol = solve(cfg.kind, &mesh, cfg.quadrature, lu.as_mut(), cfg.verbose)?;
             let total = s.elapsed().as_secs_f64();
             let e = errors(&mesh, &sol);

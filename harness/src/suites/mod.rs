@@ -56,6 +56,22 @@ pub enum HarnessError {
     Other(String),
 }
 
+/// A linear solver by name: a back end (`faer`, `umfpack`), optionally followed by `+sc`
+/// for static condensation of the cell-interior Q2 dofs in front of it.
+pub fn make_solver(
+    name: &str,
+    dofs: &eulerfsi::dofmap::DofMap,
+) -> Result<Box<dyn eulerfsi::linsolve::LinearSolver>, HarnessError> {
+    use eulerfsi::linsolve::{condensation::StaticCondensation, solver_by_name};
+    match name.strip_suffix("+sc") {
+        Some(base) => Ok(Box::new(StaticCondensation::new(
+            solver_by_name(base)?,
+            std::sync::Arc::new(dofs.cell_blocks()),
+        ))),
+        None => Ok(solver_by_name(name)?),
+    }
+}
+
 /// Median of samples (mean of the middle two for an even count).
 pub fn median(samples: &[f64]) -> f64 {
     if samples.is_empty() {

@@ -3,6 +3,7 @@
 
 use crate::sparse::CscMatrix;
 
+pub mod condensation;
 pub mod faer_lu;
 #[cfg(feature = "umfpack")]
 pub mod umfpack;
