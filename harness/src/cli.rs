@@ -71,14 +71,86 @@ pub fn verify(args: &VerifyArgs) -> CliResult {
     }
 }
 
-pub fn report(out: &Path, baseline: Option<&Path>, max_level: usize, repeats: usize, verbose: bool) -> CliResult {
-    let _ = (out, baseline, max_level, repeats, verbose);
-    Err("report: not wired yet".into())
+/// The nightly job: every suite on its report levels, the report written to `out`, compared
+/// with the baseline (by default the results committed in `out/results`, read before they
+/// are overwritten). Exit code 1 when a floor fails or accuracy regressed against the
+/// baseline; the report is written either way.
+pub fn report(opts: &ReportArgs) -> CliResult {
+    let baseline_path = opts.baseline.clone().unwrap_or_else(|| opts.out.join("results"));
+    let baseline = if baseline_path.exists() {
+        Some(crate::compare::load_results(&baseline_path)?)
+    } else {
+        eprintln!("note: no baseline at {}; the report will not compare", baseline_path.display());
+        None
+    };
+    let mut results = Vec::new();
+    let runs: Vec<(&str, Levels)> = vec![
+        ("mms-stokes", Levels { first: 2, last: opts.max_level }),
+        ("mms-ns", Levels { first: 2, last: opts.max_level }),
+        ("lu-crosscheck", Levels { first: 3.min(opts.max_level), last: opts.max_level }),
+    ];
+    for (suite, levels) in runs {
+        eprintln!("running {suite} on levels {}..{}", levels.first, levels.last);
+        let r = run_suite(&VerifyArgs {
+            suite: suite.to_string(),
+            levels: Some(levels),
+            json: None,
+            repeats: opts.repeats,
+            solver: opts.solver.clone(),
+            quadrature: 3,
+            verbose: opts.verbose,
+        })?;
+        results.push(r);
+    }
+    let mut info = crate::report::RunInfo::collect()
+        .with_note(format!("Linear solver of the MMS suites: `{}`, one thread.", opts.solver))
+        .with_note(format!("UMFPACK's BLAS: {}.", lu_crosscheck::blas_note()));
+    if !lu_crosscheck::umfpack_built() {
+        info = info.with_note("UMFPACK is not built in this binary: the LU cross-check shows faer alone (build with `--features umfpack`).");
+    }
+    crate::report::write_report(&results, baseline.as_deref(), &opts.out, &info)
+        .map_err(|e| format!("cannot write the report to {}: {e}", opts.out.display()))?;
+    eprintln!("report written to {}", opts.out.join("README.md").display());
+    let mut failed = results.iter().flat_map(crate::failed_floors).collect::<Vec<_>>();
+    if let Some(base) = &baseline {
+        let cmp = crate::compare::compare(base, &results, &crate::compare::Tolerances::default());
+        failed.extend(cmp.regressions().iter().map(|r| format!("regression: {r}")));
+    }
+    for f in &failed {
+        eprintln!("FAILED: {f}");
+    }
+    Ok(if failed.is_empty() { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
+pub struct ReportArgs {
+    pub out: PathBuf,
+    pub baseline: Option<PathBuf>,
+    pub max_level: usize,
+    pub repeats: usize,
+    pub solver: String,
+    pub verbose: bool,
+}
+
+/// `eulerfsi compare BASE NEW`: the table of changes; exit 1 on an accuracy regression.
 pub fn compare(base: &Path, new: &Path, tolerance: f64) -> CliResult {
-    let _ = (base, new, tolerance);
-    Err("compare: not wired yet".into())
+    let b = crate::compare::load_results(base)?;
+    let n = crate::compare::load_results(new)?;
+    let tol = crate::compare::Tolerances {
+        rel_error_increase: tolerance,
+        ..Default::default()
+    };
+    let cmp = crate::compare::compare(&b, &n, &tol);
+    println!("# {} → {}\n", base.display(), new.display());
+    println!("{}", cmp.to_markdown());
+    if cmp.has_regression() {
+        for r in cmp.regressions() {
+            eprintln!("REGRESSION: {r}");
+        }
+        Ok(ExitCode::from(1))
+    } else {
+        eprintln!("no accuracy regression (tolerance {:.1} %)", 100.0 * tolerance);
+        Ok(ExitCode::SUCCESS)
+    }
 }
 
 pub fn export_matrix(level: usize, out: &Path) -> CliResult {

@@ -29,8 +29,8 @@ enum Command {
         /// Timing repeats per level (median and spread are reported).
         #[arg(long, default_value_t = 3)]
         repeats: usize,
-        /// Linear solver back end (faer, or umfpack when built with the feature).
-        #[arg(long, default_value = "faer")]
+        /// Linear solver: faer or umfpack (with the feature), `+sc` for static condensation.
+        #[arg(long, default_value = "faer+sc")]
         solver: String,
         /// Gauss points per direction in assembly.
         #[arg(long, default_value_t = 3)]
@@ -52,6 +52,9 @@ enum Command {
         max_level: usize,
         #[arg(long, default_value_t = 3)]
         repeats: usize,
+        /// Linear solver of the MMS suites.
+        #[arg(long, default_value = "faer+sc")]
+        solver: String,
         #[arg(short, long)]
         verbose: bool,
     },
@@ -98,8 +101,16 @@ fn main() -> ExitCode {
             baseline,
             max_level,
             repeats,
+            solver,
             verbose,
-        } => cli::report(&out, baseline.as_deref(), max_level, repeats, verbose),
+        } => cli::report(&cli::ReportArgs {
+            out,
+            baseline,
+            max_level,
+            repeats,
+            solver,
+            verbose,
+        }),
         Command::Compare {
             base,
             new,

@@ -589,6 +589,10 @@ fn tables(r: &SuiteResult, sig: usize, full: bool) -> String {
         return md;
     };
 
+    // Extra columns named `*_s` are times too (a breakdown of the declared ones): they go
+    // after the declared times, formatted as times.
+    let (time_extras, extras): (Vec<String>, Vec<String>) =
+        extras.into_iter().partition(|c| c.ends_with("_s"));
     let mut md = String::new();
     for g in groups(r) {
         if let (Some(gc), Some(name)) = (&group, &g.name) {
@@ -606,6 +610,7 @@ fn tables(r: &SuiteResult, sig: usize, full: bool) -> String {
             head.push("rate");
         }
         head.extend(times.iter().map(String::as_str));
+        head.extend(time_extras.iter().map(String::as_str));
         md.push_str(&header(&head));
         let rates: Vec<Vec<Option<f64>>> = errors
             .iter()
@@ -633,7 +638,7 @@ fn tables(r: &SuiteResult, sig: usize, full: bool) -> String {
                     rate[i].map_or(MISSING.to_string(), |x| format::sig(x, sig))
                 ));
             }
-            for t in &times {
+            for t in times.iter().chain(&time_extras) {
                 md.push_str(&format!(" {} |", format::cell(row.get(t), Kind::Time)));
             }
             md.push('\n');

@@ -80,7 +80,7 @@ impl MmsConfig {
             levels: Levels { first: 2, last: 6 },
             meshes: vec![MeshKind::Uniform, MeshKind::Distorted],
             repeats: 3,
-            solver: "faer".into(),
+            solver: "faer+sc".into(),
             quadrature: 3,
             verbose: false,
         }
