@@ -52,12 +52,15 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
 
 pub fn verify(args: &VerifyArgs) -> CliResult {
     if args.suite == "lu-crosscheck" && !lu_crosscheck::umfpack_built() {
-        eprintln!("note: UMFPACK is not built (rebuild with `--features umfpack`); faer alone is timed");
+        eprintln!(
+            "note: UMFPACK is not built (rebuild with `--features umfpack`); faer alone is timed"
+        );
     }
     let result = run_suite(args)?;
     print!("{}", crate::text_table(&result));
     if let Some(path) = &args.json {
-        let mut f = std::fs::File::create(path).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        let mut f = std::fs::File::create(path)
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         f.write_all(result.to_json_pretty().as_bytes())?;
     }
     let failures = crate::failed_floors(&result);
@@ -76,21 +79,48 @@ pub fn verify(args: &VerifyArgs) -> CliResult {
 /// are overwritten). Exit code 1 when a floor fails or accuracy regressed against the
 /// baseline; the report is written either way.
 pub fn report(opts: &ReportArgs) -> CliResult {
-    let baseline_path = opts.baseline.clone().unwrap_or_else(|| opts.out.join("results"));
+    let baseline_path = opts
+        .baseline
+        .clone()
+        .unwrap_or_else(|| opts.out.join("results"));
     let baseline = if baseline_path.exists() {
         Some(crate::compare::load_results(&baseline_path)?)
     } else {
-        eprintln!("note: no baseline at {}; the report will not compare", baseline_path.display());
+        eprintln!(
+            "note: no baseline at {}; the report will not compare",
+            baseline_path.display()
+        );
         None
     };
     let mut results = Vec::new();
     let runs: Vec<(&str, Levels)> = vec![
-        ("mms-stokes", Levels { first: 2, last: opts.max_level }),
-        ("mms-ns", Levels { first: 2, last: opts.max_level }),
-        ("lu-crosscheck", Levels { first: 3.min(opts.max_level), last: opts.max_level }),
+        (
+            "mms-stokes",
+            Levels {
+                first: 2,
+                last: opts.max_level,
+            },
+        ),
+        (
+            "mms-ns",
+            Levels {
+                first: 2,
+                last: opts.max_level,
+            },
+        ),
+        (
+            "lu-crosscheck",
+            Levels {
+                first: 3.min(opts.max_level),
+                last: opts.max_level,
+            },
+        ),
     ];
     for (suite, levels) in runs {
-        eprintln!("running {suite} on levels {}..{}", levels.first, levels.last);
+        eprintln!(
+            "running {suite} on levels {}..{}",
+            levels.first, levels.last
+        );
         let r = run_suite(&VerifyArgs {
             suite: suite.to_string(),
             levels: Some(levels),
@@ -103,7 +133,10 @@ pub fn report(opts: &ReportArgs) -> CliResult {
         results.push(r);
     }
     let mut info = crate::report::RunInfo::collect()
-        .with_note(format!("Linear solver of the MMS suites: `{}`, one thread.", opts.solver))
+        .with_note(format!(
+            "Linear solver of the MMS suites: `{}`, one thread.",
+            opts.solver
+        ))
         .with_note(format!("UMFPACK's BLAS: {}.", lu_crosscheck::blas_note()));
     if !lu_crosscheck::umfpack_built() {
         info = info.with_note("UMFPACK is not built in this binary: the LU cross-check shows faer alone (build with `--features umfpack`).");
@@ -111,7 +144,10 @@ pub fn report(opts: &ReportArgs) -> CliResult {
     crate::report::write_report(&results, baseline.as_deref(), &opts.out, &info)
         .map_err(|e| format!("cannot write the report to {}: {e}", opts.out.display()))?;
     eprintln!("report written to {}", opts.out.join("README.md").display());
-    let mut failed = results.iter().flat_map(crate::failed_floors).collect::<Vec<_>>();
+    let mut failed = results
+        .iter()
+        .flat_map(crate::failed_floors)
+        .collect::<Vec<_>>();
     if let Some(base) = &baseline {
         let cmp = crate::compare::compare(base, &results, &crate::compare::Tolerances::default());
         failed.extend(cmp.regressions().iter().map(|r| format!("regression: {r}")));
@@ -119,7 +155,11 @@ pub fn report(opts: &ReportArgs) -> CliResult {
     for f in &failed {
         eprintln!("FAILED: {f}");
     }
-    Ok(if failed.is_empty() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }
 
 pub struct ReportArgs {
@@ -148,7 +188,10 @@ pub fn compare(base: &Path, new: &Path, tolerance: f64) -> CliResult {
         }
         Ok(ExitCode::from(1))
     } else {
-        eprintln!("no accuracy regression (tolerance {:.1} %)", 100.0 * tolerance);
+        eprintln!(
+            "no accuracy regression (tolerance {:.1} %)",
+            100.0 * tolerance
+        );
         Ok(ExitCode::SUCCESS)
     }
 }
@@ -159,12 +202,16 @@ pub fn export_matrix(level: usize, out: &Path) -> CliResult {
         std::fs::File::create(out).map_err(|e| format!("cannot write {}: {e}", out.display()))?,
     );
     writeln!(w, "%%MatrixMarket matrix coordinate real general")?;
-    writeln!(w, "% eulerfsi MMS Navier–Stokes Jacobian, unit square level {level}")?;
+    writeln!(
+        w,
+        "% eulerfsi MMS Navier–Stokes Jacobian, unit square level {level}"
+    )?;
     writeln!(w, "{} {} {}", a.n(), a.n(), a.nnz())?;
     let (cp, ri) = (a.pattern.col_ptr(), a.pattern.row_idx());
     for j in 0..a.n() {
-        for k in cp[j]..cp[j + 1] {
-            writeln!(w, "{} {} {:e}", ri[k] + 1, j + 1, a.values[k])?;
+        let range = cp[j]..cp[j + 1];
+        for (row, value) in ri[range.clone()].iter().zip(&a.values[range]) {
+            writeln!(w, "{} {} {value:e}", row + 1, j + 1)?;
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -37,11 +37,22 @@ pub fn text_table(r: &SuiteResult) -> String {
         Some(other) => other.to_string(),
         None => "-".into(),
     };
-    let cells: Vec<Vec<String>> = r.rows.iter().map(|row| cols.iter().map(|c| fmt(row.get(c))).collect()).collect();
+    let cells: Vec<Vec<String>> = r
+        .rows
+        .iter()
+        .map(|row| cols.iter().map(|c| fmt(row.get(c))).collect())
+        .collect();
     let widths: Vec<usize> = cols
         .iter()
         .enumerate()
-        .map(|(i, c)| cells.iter().map(|r| r[i].len()).chain([c.len()]).max().unwrap_or(0))
+        .map(|(i, c)| {
+            cells
+                .iter()
+                .map(|r| r[i].len())
+                .chain([c.len()])
+                .max()
+                .unwrap_or(0)
+        })
         .collect();
     let mut s = format!("# {}\n", r.suite);
     let line = |items: Vec<&str>| {
@@ -70,13 +81,20 @@ pub fn failed_floors(r: &SuiteResult) -> Vec<String> {
     for (k, v) in &r.summary {
         let Some(x) = v.as_f64() else { continue };
         if let Some(f) = r.summary.get(&format!("{k}_floor")).and_then(Value::as_f64) {
-            if !(x >= f) {
+            if x.is_nan() || x < f {
                 out.push(format!("{}: {k} = {x:.3} below its floor {f}", r.suite));
             }
         }
-        if let Some(c) = r.summary.get(&format!("{k}_ceiling")).and_then(Value::as_f64) {
-            if !(x <= c) {
-                out.push(format!("{}: {k} = {x:.3e} above its ceiling {c:e}", r.suite));
+        if let Some(c) = r
+            .summary
+            .get(&format!("{k}_ceiling"))
+            .and_then(Value::as_f64)
+        {
+            if x.is_nan() || x > c {
+                out.push(format!(
+                    "{}: {k} = {x:.3e} above its ceiling {c:e}",
+                    r.suite
+                ));
             }
         }
     }

@@ -8,7 +8,11 @@ use eulerfsi_harness::cli;
 use eulerfsi_harness::suites::Levels;
 
 #[derive(Parser)]
-#[command(name = "eulerfsi", version, about = "Eulerian FEM for flows with elastic particles: verification, report, runs")]
+#[command(
+    name = "eulerfsi",
+    version,
+    about = "Eulerian FEM for flows with elastic particles: verification, report, runs"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

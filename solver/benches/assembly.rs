@@ -18,7 +18,9 @@ fn bench_assembly(c: &mut Criterion) {
         let mesh = QuadMesh::distorted_unit_square(level);
         let dofs = DofMap::new(&mesh, &flow_fields());
         let asm = Assembler::new(&mesh, dofs, QuadratureRule::gauss_square(3));
-        let x: Vec<f64> = (0..asm.n_dofs()).map(|i| ((i * 37 % 101) as f64) * 0.01).collect();
+        let x: Vec<f64> = (0..asm.n_dofs())
+            .map(|i| ((i * 37 % 101) as f64) * 0.01)
+            .collect();
         let f = |p: [f64; 2]| [p[1], -p[0]];
         for (name, convection) in [("stokes", false), ("navier_stokes", true)] {
             let kernel = NavierStokes {

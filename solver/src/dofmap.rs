@@ -151,6 +151,39 @@ impl DofMap {
     }
 }
 
+impl DofMap {
+    /// The cell-interior dofs (the Q2 centre node of every Q2 field) and the rest of each
+    /// cell's dofs, for static condensation (`linsolve::condensation`).
+    pub fn cell_blocks(&self) -> crate::linsolve::condensation::CellBlocks {
+        use crate::element::Q2_CENTRE;
+        let q2_fields: Vec<&Field> = self.fields.iter().filter(|f| f.kind == FieldKind::Q2).collect();
+        let ni = q2_fields.len();
+        let ne = self.local_len - ni;
+        let mut interior = Vec::with_capacity(self.n_cells * ni);
+        let mut exterior = Vec::with_capacity(self.n_cells * ne);
+        let mut local = vec![0; self.local_len];
+        for c in 0..self.n_cells {
+            self.cell_dofs(c, &mut local);
+            for f in &self.fields {
+                for k in 0..f.kind.local_len() {
+                    let g = local[f.local_offset + k];
+                    if f.kind == FieldKind::Q2 && k == Q2_CENTRE {
+                        interior.push(g);
+                    } else {
+                        exterior.push(g);
+                    }
+                }
+            }
+        }
+        crate::linsolve::condensation::CellBlocks {
+            n_interior: ni,
+            n_exterior: ne,
+            interior,
+            exterior,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -192,38 +225,5 @@ mod tests {
         a.sort();
         b.sort();
         assert_eq!(a, b);
-    }
-}
-
-impl DofMap {
-    /// The cell-interior dofs (the Q2 centre node of every Q2 field) and the rest of each
-    /// cell's dofs, for static condensation (`linsolve::condensation`).
-    pub fn cell_blocks(&self) -> crate::linsolve::condensation::CellBlocks {
-        use crate::element::Q2_CENTRE;
-        let q2_fields: Vec<&Field> = self.fields.iter().filter(|f| f.kind == FieldKind::Q2).collect();
-        let ni = q2_fields.len();
-        let ne = self.local_len - ni;
-        let mut interior = Vec::with_capacity(self.n_cells * ni);
-        let mut exterior = Vec::with_capacity(self.n_cells * ne);
-        let mut local = vec![0; self.local_len];
-        for c in 0..self.n_cells {
-            self.cell_dofs(c, &mut local);
-            for f in &self.fields {
-                for k in 0..f.kind.local_len() {
-                    let g = local[f.local_offset + k];
-                    if f.kind == FieldKind::Q2 && k == Q2_CENTRE {
-                        interior.push(g);
-                    } else {
-                        exterior.push(g);
-                    }
-                }
-            }
-        }
-        crate::linsolve::condensation::CellBlocks {
-            n_interior: ni,
-            n_exterior: ne,
-            interior,
-            exterior,
-        }
     }
 }

@@ -10,6 +10,10 @@
 //! [`linsolve`] (sparse LU back ends behind one trait), [`flow`] (a steady flow problem)
 //! and [`norms`] (error norms for verification).
 
+// Index loops mirror the indices of the formulas they implement (a, b over basis functions,
+// i, j over components); iterator chains would hide that correspondence.
+#![allow(clippy::needless_range_loop)]
+
 pub mod assembly;
 pub mod dofmap;
 pub mod element;

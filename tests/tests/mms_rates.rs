@@ -16,7 +16,8 @@ fn rates(kind: FlowKind, mesh: MeshKind) -> [f64; 3] {
         MeshKind::Uniform => "",
         MeshKind::Distorted => "_distorted",
     };
-    ["rate_u_l2", "rate_u_h1", "rate_p_l2"].map(|k| r.summary[&format!("{k}{suffix}")].as_f64().unwrap())
+    ["rate_u_l2", "rate_u_h1", "rate_p_l2"]
+        .map(|k| r.summary[&format!("{k}{suffix}")].as_f64().unwrap())
 }
 
 fn check(kind: FlowKind, mesh: MeshKind) {

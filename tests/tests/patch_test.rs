@@ -132,5 +132,8 @@ fn patch_test_detects_a_solution_outside_the_space() {
             gradient: None,
         },
     );
-    assert!(e.l2 > 1e-4, "a quadratic pressure cannot be exact in P1disc: {e:?}");
+    assert!(
+        e.l2 > 1e-4,
+        "a quadratic pressure cannot be exact in P1disc: {e:?}"
+    );
 }

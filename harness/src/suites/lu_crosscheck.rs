@@ -103,7 +103,12 @@ pub fn run(levels: Levels, verbose: bool) -> Result<SuiteResult, HarnessError> {
         if built {
             let mut umf = linsolve::solver_by_name("umfpack")?;
             let u = solve_with(umf.as_mut(), &a, &b)?;
-            let num: f64 = f.x.iter().zip(&u.x).map(|(p, q)| (p - q) * (p - q)).sum::<f64>().sqrt();
+            let num: f64 =
+                f.x.iter()
+                    .zip(&u.x)
+                    .map(|(p, q)| (p - q) * (p - q))
+                    .sum::<f64>()
+                    .sqrt();
             let den: f64 = u.x.iter().map(|q| q * q).sum::<f64>().sqrt();
             let rel = num / den;
             worst_diff = worst_diff.max(rel);
@@ -115,23 +120,41 @@ pub fn run(levels: Levels, verbose: bool) -> Result<SuiteResult, HarnessError> {
             row.insert("factor_ratio".into(), json!(f.factor_s / u.factor_s));
         }
         if verbose {
-            eprintln!("lu-crosscheck level {level}: {}", serde_json::Value::Object(row.clone()));
+            eprintln!(
+                "lu-crosscheck level {level}: {}",
+                serde_json::Value::Object(row.clone())
+            );
         }
         result.rows.push(row);
     }
     result.summary.insert("umfpack_built".into(), json!(built));
     if built {
-        result.summary.insert("max_rel_diff".into(), json!(worst_diff));
-        result.summary.insert("max_rel_diff_ceiling".into(), json!(1e-10));
+        result
+            .summary
+            .insert("max_rel_diff".into(), json!(worst_diff));
+        result
+            .summary
+            .insert("max_rel_diff_ceiling".into(), json!(1e-10));
     }
     let m = &mut result.meta;
     m.insert("key_columns".into(), json!(["level"]));
-    m.insert("error_columns".into(), json!(["rel_diff", "faer_residual", "umfpack_residual"]));
+    m.insert(
+        "error_columns".into(),
+        json!(["rel_diff", "faer_residual", "umfpack_residual"]),
+    );
     m.insert(
         "time_columns".into(),
-        json!(["faer_factor_s", "umfpack_factor_s", "faer_solve_s", "umfpack_solve_s"]),
+        json!([
+            "faer_factor_s",
+            "umfpack_factor_s",
+            "faer_solve_s",
+            "umfpack_solve_s"
+        ]),
     );
-    m.insert("title".into(), json!("LU cross-check: faer against UMFPACK"));
+    m.insert(
+        "title".into(),
+        json!("LU cross-check: faer against UMFPACK"),
+    );
     let blas = blas_note();
     m.insert("blas".into(), json!(blas));
     m.insert(
@@ -146,7 +169,8 @@ pub fn run(levels: Levels, verbose: bool) -> Result<SuiteResult, HarnessError> {
             if built {
                 format!("UMFPACK's BLAS: {blas}.")
             } else {
-                "UMFPACK is not built: rebuild with `--features umfpack` for the comparison.".to_string()
+                "UMFPACK is not built: rebuild with `--features umfpack` for the comparison."
+                    .to_string()
             }
         )),
     );

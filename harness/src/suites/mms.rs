@@ -131,7 +131,8 @@ pub fn solve(
     let g = exact::velocity;
     let f0 = exact::forcing(stages[0], convection);
     let (disc, mut x) =
-        manufactured_problem(mesh, stages[0], convection, &f0, &g, quadrature, verbose).discretise(mesh)?;
+        manufactured_problem(mesh, stages[0], convection, &f0, &g, quadrature, verbose)
+            .discretise(mesh)?;
     let mut total = eulerfsi::newton::NewtonReport::default();
     for &nu in &stages {
         let f = exact::forcing(nu, convection);
@@ -223,7 +224,12 @@ pub struct LevelTimes {
     pub triangular: Vec<f64>,
 }
 
-pub fn time_level(sol: &FlowSolution, kind: FlowKind, solver: &str, repeats: usize) -> Result<LevelTimes, HarnessError> {
+pub fn time_level(
+    sol: &FlowSolution,
+    kind: FlowKind,
+    solver: &str,
+    repeats: usize,
+) -> Result<LevelTimes, HarnessError> {
     let asm = &sol.disc.assembler;
     let nu = viscosity(kind);
     let f = exact::forcing(nu, kind == FlowKind::NavierStokes);
@@ -336,8 +342,12 @@ pub fn run(cfg: &MmsConfig) -> Result<SuiteResult, HarnessError> {
                 ("rate_u_h1", r[1], 1.9),
                 ("rate_p_l2", r[2], 1.9),
             ] {
-                result.summary.insert(format!("{name}{suffix}"), json!(value));
-                result.summary.insert(format!("{name}{suffix}_floor"), json!(floor));
+                result
+                    .summary
+                    .insert(format!("{name}{suffix}"), json!(value));
+                result
+                    .summary
+                    .insert(format!("{name}{suffix}_floor"), json!(floor));
             }
         }
     }

@@ -1,7 +1,7 @@
 //! The verification suites of `eulerfsi verify` (SPEC §5).
 
-pub mod manufactured;
 pub mod lu_crosscheck;
+pub mod manufactured;
 pub mod mms;
 
 use eulerfsi::flow::FlowError;
@@ -25,9 +25,9 @@ impl std::str::FromStr for Levels {
     /// `A..B` (inclusive) or a single level `A`.
     fn from_str(s: &str) -> Result<Self, String> {
         let parse = |t: &str| {
-            t.trim()
-                .parse::<usize>()
-                .map_err(|_| format!("`{s}` is not a level range: expected A..B with whole numbers, e.g. 2..6"))
+            t.trim().parse::<usize>().map_err(|_| {
+                format!("`{s}` is not a level range: expected A..B with whole numbers, e.g. 2..6")
+            })
         };
         let (first, last) = match s.split_once("..") {
             Some((a, b)) => (parse(a)?, parse(b.trim_start_matches('='))?),
@@ -40,7 +40,9 @@ impl std::str::FromStr for Levels {
             return Err(format!("level range `{s}` is empty: {first} > {last}"));
         }
         if last > 10 {
-            return Err(format!("level {last} is beyond what this machine can hold (at most 10)"));
+            return Err(format!(
+                "level {last} is beyond what this machine can hold (at most 10)"
+            ));
         }
         Ok(Levels { first, last })
     }
