@@ -130,7 +130,15 @@ pub fn report(opts: &ReportArgs) -> CliResult {
             quadrature: 3,
             verbose: opts.verbose,
         })?;
-        results.push(r);
+        if suite == "mms-stokes" {
+            let speed = crate::suites::speed_against_ngsolve(&r)?;
+            results.push(r);
+            if !speed.rows.is_empty() {
+                results.push(speed);
+            }
+        } else {
+            results.push(r);
+        }
     }
     let mut info = crate::report::RunInfo::collect()
         .with_note(format!(

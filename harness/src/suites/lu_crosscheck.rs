@@ -88,7 +88,9 @@ pub fn run(levels: Levels, verbose: bool) -> Result<SuiteResult, HarnessError> {
     let mut result = SuiteResult::new("lu-crosscheck");
     let built = umfpack_built();
     let mut worst_diff: f64 = 0.0;
+    let pb = super::progress(levels.iter().count(), "lu-crosscheck");
     for level in levels.iter() {
+        pb.set_message(format!("level {level}"));
         let (a, b) = mms_jacobian(level)?;
         let mut faer = linsolve::solver_by_name("faer")?;
         let f = solve_with(faer.as_mut(), &a, &b)?;
@@ -126,7 +128,9 @@ pub fn run(levels: Levels, verbose: bool) -> Result<SuiteResult, HarnessError> {
             );
         }
         result.rows.push(row);
+        pb.inc(1);
     }
+    pb.finish_and_clear();
     result.summary.insert("umfpack_built".into(), json!(built));
     if built {
         result

@@ -279,10 +279,12 @@ pub fn rate(e: [f64; 2], h: [f64; 2]) -> f64 {
 pub fn run(cfg: &MmsConfig) -> Result<SuiteResult, HarnessError> {
     let mut result = SuiteResult::new(cfg.suite_name());
     let nu = viscosity(cfg.kind);
+    let pb = super::progress(cfg.meshes.len() * cfg.levels.iter().count(), cfg.suite_name());
     for &mk in &cfg.meshes {
         let mut prev: Option<(f64, MmsErrors)> = None;
         let mut last_rates = None;
         for level in cfg.levels.iter() {
+            pb.set_message(format!("{} level {level}", mk.name()));
             let mesh = mk.mesh(level);
             let s = Instant::now();
             let dofs = eulerfsi::dofmap::DofMap::new(&mesh, &eulerfsi::flow::flow_fields());
@@ -310,7 +312,7 @@ pub fn run(cfg: &MmsConfig) -> Result<SuiteResult, HarnessError> {
             row.insert("setup_s".into(), json!(sol.disc.setup_s));
             row.insert("total_s".into(), json!(total));
             if cfg.verbose {
-                eprintln!(
+                pb.println(format!(
                     "{} {} level {level}: ndof {} u_l2 {:.3e} u_h1 {:.3e} p_l2 {:.3e} ({} Newton, {:.2} s)",
                     cfg.suite_name(),
                     mk.name(),
@@ -320,7 +322,7 @@ pub fn run(cfg: &MmsConfig) -> Result<SuiteResult, HarnessError> {
                     e.p_l2,
                     sol.newton.iterations,
                     total
-                );
+                ));
             }
             if let Some((hp, ep)) = prev {
                 last_rates = Some([
@@ -331,6 +333,7 @@ pub fn run(cfg: &MmsConfig) -> Result<SuiteResult, HarnessError> {
             }
             prev = Some((h, e));
             result.rows.push(row);
+            pb.inc(1);
         }
         if let Some(r) = last_rates {
             let suffix = match mk {
@@ -351,6 +354,7 @@ pub fn run(cfg: &MmsConfig) -> Result<SuiteResult, HarnessError> {
             }
         }
     }
+    pb.finish_and_clear();
     let m = &mut result.meta;
     m.insert("key_columns".into(), json!(["mesh", "level"]));
     m.insert("error_columns".into(), json!(["u_l2", "u_h1", "p_l2"]));

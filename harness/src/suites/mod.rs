@@ -88,3 +88,82 @@ pub fn median(samples: &[f64]) -> f64 {
         0.5 * (s[n / 2 - 1] + s[n / 2])
     }
 }
+
+/// The repository's `references/` directory (published and peer numbers with sources).
+pub fn references_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../references")
+}
+
+/// Reads one reference JSON file from `references/`.
+pub fn reference(name: &str) -> Result<serde_json::Value, HarnessError> {
+    let path = references_dir().join(name);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| HarnessError::Other(format!("cannot read reference {}: {e}", path.display())))?;
+    serde_json::from_str(&text)
+        .map_err(|e| HarnessError::Other(format!("reference {} is not valid JSON: {e}", path.display())))
+}
+
+/// Our Stokes times beside NGSolve's (issue #2 figures) for the levels both have.
+pub fn speed_against_ngsolve(stokes: &crate::results::SuiteResult) -> Result<crate::results::SuiteResult, HarnessError> {
+    use crate::results::{num, Row, SuiteResult};
+    use serde_json::json;
+    let peer = reference("ngsolve-stokes-q2p1.json")?;
+    let mut r = SuiteResult::new("speed-vs-ngsolve");
+    for p in peer["rows"].as_array().into_iter().flatten() {
+        let level = p["level"].as_u64().unwrap_or(0) as usize;
+        let ours = stokes.rows.iter().find(|row| {
+            row.get("mesh").and_then(|m| m.as_str()) == Some("uniform")
+                && row.get("level").and_then(|l| l.as_u64()) == Some(level as u64)
+        });
+        let Some(ours) = ours else { continue };
+        let mut row = Row::new();
+        row.insert("level".into(), json!(level));
+        row.insert("ndof".into(), ours["ndof"].clone());
+        let (na, ns) = (p["assemble_s"].as_f64().unwrap_or(f64::NAN), p["factor_solve_s"].as_f64().unwrap_or(f64::NAN));
+        let oa = num(ours, "assemble_s").unwrap_or(f64::NAN);
+        let setup = num(ours, "setup_s").unwrap_or(f64::NAN);
+        let os = num(ours, "solve_s").unwrap_or(f64::NAN);
+        row.insert("ngsolve_assemble_s".into(), json!(na));
+        row.insert("assemble_s".into(), json!(oa));
+        row.insert("setup_s".into(), json!(setup));
+        row.insert("ngsolve_solve_s".into(), json!(ns));
+        row.insert("solve_s".into(), json!(os));
+        row.insert("ngsolve_total_s".into(), json!(na + ns));
+        row.insert("total_s".into(), json!(oa + setup + os));
+        row.insert("speedup".into(), json!((na + ns) / (oa + setup + os)));
+        r.rows.push(row);
+    }
+    let m = &mut r.meta;
+    m.insert("key_columns".into(), json!(["level"]));
+    m.insert("error_columns".into(), json!([]));
+    m.insert(
+        "time_columns".into(),
+        json!(["ngsolve_assemble_s", "assemble_s", "setup_s", "ngsolve_solve_s", "solve_s", "ngsolve_total_s", "total_s"]),
+    );
+    m.insert("title".into(), json!("Speed against NGSolve (Stokes, unit square, one thread)"));
+    m.insert(
+        "description".into(),
+        json!(format!(
+            "NGSolve 6.2 + UMFPACK figures from `references/ngsolve-stokes-q2p1.json` ({}), beside \
+             this run's `mms-stokes` uniform rows (solver `{}`). Our `assemble_s` is one Jacobian \
+             assembly, `setup_s` the once-per-mesh pattern, scatter table and geometry, `solve_s` \
+             a fresh factorisation and solve; `total_s` adds all three. `speedup` = NGSolve total \
+             / ours (> 1: we are faster).",
+            peer["source"].as_str().unwrap_or("no source"),
+            stokes.meta.get("solver").and_then(|s| s.as_str()).unwrap_or("?")
+        )),
+    );
+    Ok(r)
+}
+
+/// A progress bar on stderr for a suite's levels (drawn only on a terminal).
+pub fn progress(len: usize, suite: &str) -> indicatif::ProgressBar {
+    let pb = indicatif::ProgressBar::new(len as u64);
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{prefix:>14} [{bar:30}] {pos}/{len} {elapsed_precise} {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    pb.set_prefix(suite.to_string());
+    pb
+}
