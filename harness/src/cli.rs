@@ -11,7 +11,7 @@ use crate::suites::{lu_crosscheck, Levels};
 pub type CliResult = Result<ExitCode, Box<dyn std::error::Error>>;
 
 /// The suites `eulerfsi verify` knows.
-pub const SUITES: [&str; 3] = ["mms-stokes", "mms-ns", "lu-crosscheck"];
+pub const SUITES: [&str; 4] = ["mms-stokes", "mms-ns", "lu-crosscheck", "theta-order"];
 
 pub struct VerifyArgs {
     pub suite: String,
@@ -42,6 +42,14 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
         "lu-crosscheck" => {
             let levels = args.levels.unwrap_or(Levels { first: 3, last: 6 });
             lu_crosscheck::run(levels, args.verbose)?
+        }
+        "theta-order" => {
+            let mut c = crate::suites::theta_order::ThetaOrderConfig::default();
+            if let Some(l) = args.levels {
+                c.level = l.last;
+            }
+            c.solver = args.solver.clone();
+            crate::suites::theta_order::run(&c)?
         }
         other => {
             return Err(format!("unknown suite `{other}`; available: {}", SUITES.join(", ")).into())

@@ -23,12 +23,7 @@ fn bench_assembly(c: &mut Criterion) {
             .collect();
         let f = |p: [f64; 2]| [p[1], -p[0]];
         for (name, convection) in [("stokes", false), ("navier_stokes", true)] {
-            let kernel = NavierStokes {
-                nu: 0.01,
-                convection,
-                viscous: ViscousForm::Gradient,
-                forcing: Some(&f),
-            };
+            let kernel = NavierStokes::steady(0.01, convection, ViscousForm::Gradient, Some(&f));
             let mut jac = asm.new_matrix();
             let mut r = vec![0.0; asm.n_dofs()];
             group.bench_with_input(BenchmarkId::new(name, level), &level, |b, _| {

@@ -25,6 +25,8 @@ pub struct CellContext<'a> {
     pub q2_values: &'a [[f64; 9]],
     /// Centre of the cell for the non-parametric P1 basis.
     pub centre: [f64; 2],
+    /// The cell's local values of the previous state (time stepping); empty when none.
+    pub old: &'a [f64],
 }
 
 /// A term of the weak form restricted to one cell: it gives its local residual and, when
@@ -118,29 +120,45 @@ impl Assembler {
         &self.cell_dofs[c * nloc..(c + 1) * nloc]
     }
 
-    fn context(&self, c: usize) -> CellContext<'_> {
+    fn context<'a>(&'a self, c: usize, old: &'a [f64]) -> CellContext<'a> {
         CellContext {
             cell: c,
             points: self.geometry.cell(c),
             q2_values: &self.geometry.tables.values,
             centre: self.geometry.centres[c],
+            old,
+        }
+    }
+
+    /// Gathers the local values of `global` for cell `c` (nothing when `global` is empty).
+    fn gather(&self, c: usize, global: &[f64], local: &mut Vec<f64>) {
+        local.clear();
+        if !global.is_empty() {
+            local.extend(self.cell_dofs(c).iter().map(|&g| global[g]));
         }
     }
 
     /// The global residual R(x) (constrained rows are zero).
     pub fn residual(&self, kernel: &dyn CellKernel, x: &[f64], r: &mut [f64]) {
+        self.residual_with_old(kernel, x, &[], r)
+    }
+
+    /// R(x) for a kernel that also reads a previous state `old` (a θ-step).
+    pub fn residual_with_old(&self, kernel: &dyn CellKernel, x: &[f64], old: &[f64], r: &mut [f64]) {
         let nloc = self.dofs.local_len();
         assert_eq!(kernel.local_len(), nloc);
         r.iter_mut().for_each(|v| *v = 0.0);
         let mut x_loc = vec![0.0; nloc];
         let mut r_loc = vec![0.0; nloc];
+        let mut old_loc = Vec::with_capacity(nloc);
         for c in 0..self.dofs.n_cells {
             let ld = self.cell_dofs(c);
             for (k, &g) in ld.iter().enumerate() {
                 x_loc[k] = x[g];
             }
+            self.gather(c, old, &mut old_loc);
             r_loc.iter_mut().for_each(|v| *v = 0.0);
-            kernel.evaluate(&self.context(c), &x_loc, &mut r_loc, None);
+            kernel.evaluate(&self.context(c, &old_loc), &x_loc, &mut r_loc, None);
             for (k, &g) in ld.iter().enumerate() {
                 r[g] += r_loc[k];
             }
@@ -161,6 +179,18 @@ impl Assembler {
         r: &mut [f64],
         jac: &mut CscMatrix,
     ) {
+        self.residual_and_jacobian_with_old(kernel, x, &[], r, jac)
+    }
+
+    /// Residual and Jacobian for a kernel that also reads a previous state `old`.
+    pub fn residual_and_jacobian_with_old(
+        &self,
+        kernel: &dyn CellKernel,
+        x: &[f64],
+        old: &[f64],
+        r: &mut [f64],
+        jac: &mut CscMatrix,
+    ) {
         let nloc = self.dofs.local_len();
         assert_eq!(kernel.local_len(), nloc);
         assert!(Arc::ptr_eq(&jac.pattern, &self.pattern));
@@ -169,14 +199,16 @@ impl Assembler {
         let mut x_loc = vec![0.0; nloc];
         let mut r_loc = vec![0.0; nloc];
         let mut j_loc = vec![0.0; nloc * nloc];
+        let mut old_loc = Vec::with_capacity(nloc);
         for c in 0..self.dofs.n_cells {
             let ld = self.cell_dofs(c);
             for (k, &g) in ld.iter().enumerate() {
                 x_loc[k] = x[g];
             }
+            self.gather(c, old, &mut old_loc);
             r_loc.iter_mut().for_each(|v| *v = 0.0);
             j_loc.iter_mut().for_each(|v| *v = 0.0);
-            kernel.evaluate(&self.context(c), &x_loc, &mut r_loc, Some(&mut j_loc));
+            kernel.evaluate(&self.context(c, &old_loc), &x_loc, &mut r_loc, Some(&mut j_loc));
             let sc = &self.scatter[c * nloc * nloc..(c + 1) * nloc * nloc];
             for (i, &gi) in ld.iter().enumerate() {
                 if self.constrained[gi] {

@@ -49,7 +49,7 @@ pub struct SteadyFlow<'a> {
     pub nu: f64,
     pub convection: bool,
     pub viscous: ViscousForm,
-    pub forcing: Option<&'a Forcing>,
+    pub forcing: Option<&'a Forcing<'a>>,
     pub boundary: Vec<(&'a str, VelocityBc<'a>)>,
     /// Gauss points per direction for assembly (3 integrates the Q2 mass exactly).
     pub quadrature: usize,
@@ -100,12 +100,7 @@ impl NonlinearSystem for System<'_> {
 
 impl<'a> SteadyFlow<'a> {
     pub fn kernel(&self) -> NavierStokes<'a> {
-        NavierStokes {
-            nu: self.nu,
-            convection: self.convection,
-            viscous: self.viscous,
-            forcing: self.forcing,
-        }
+        NavierStokes::steady(self.nu, self.convection, self.viscous, self.forcing)
     }
 
     /// Builds dof map, pattern, geometry and constraints; `x` gets the Dirichlet values.

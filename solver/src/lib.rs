@@ -26,3 +26,5 @@ pub mod newton;
 pub mod norms;
 pub mod quadrature;
 pub mod sparse;
+pub mod time_scheme;
+pub mod unsteady;

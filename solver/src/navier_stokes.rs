@@ -37,15 +37,91 @@ pub enum ViscousForm {
 }
 
 /// A body force f(x).
-pub type Forcing = dyn Fn([f64; 2]) -> [f64; 2] + Sync;
+pub type Forcing<'f> = dyn Fn([f64; 2]) -> [f64; 2] + Sync + 'f;
 
-/// Steady incompressible flow on one cell.
+/// Incompressible flow on one cell: the steady operator, or one θ-step of the unsteady one.
+///
+/// One-step θ-scheme (thesis §2.7, SPEC §2) for a step of size k from (uⁿ, tⁿ) to tⁿ⁺¹:
+///
+/// ```text
+///   ρ/k M(uⁿ⁺¹ − uⁿ) + θ F(uⁿ⁺¹, fⁿ⁺¹) + (1 − θ) F(uⁿ, fⁿ) − Bᵀ pⁿ⁺¹ = 0,   B uⁿ⁺¹ = 0,
+/// ```
+///
+/// with F(u, f) = ν a(u, ·) + (u·∇)u − f. The pressure is fully implicit (a Lagrange
+/// multiplier of the constraint), as in FEATFLOW. The steady problem is `mass = 0`,
+/// `theta = 1`. The old state uⁿ comes in `CellContext::old`.
 pub struct NavierStokes<'f> {
     pub nu: f64,
     /// false: Stokes (no convective term).
     pub convection: bool,
     pub viscous: ViscousForm,
-    pub forcing: Option<&'f Forcing>,
+    /// f at the new time (steady: the only one).
+    pub forcing: Option<&'f Forcing<'f>>,
+    /// Weight θ of the implicit part of F (1 for steady problems and backward Euler).
+    pub theta: f64,
+    /// ρ/k, the coefficient of the mass term (0 for steady problems).
+    pub mass: f64,
+    /// f at the old time, for the explicit part (1 − θ) F(uⁿ, fⁿ).
+    pub forcing_old: Option<&'f Forcing<'f>>,
+}
+
+impl<'f> NavierStokes<'f> {
+    /// The steady operator.
+    pub fn steady(nu: f64, convection: bool, viscous: ViscousForm, forcing: Option<&'f Forcing<'f>>) -> Self {
+        Self {
+            nu,
+            convection,
+            viscous,
+            forcing,
+            theta: 1.0,
+            mass: 0.0,
+            forcing_old: None,
+        }
+    }
+
+    fn is_unsteady(&self) -> bool {
+        self.mass != 0.0 || self.theta != 1.0
+    }
+}
+
+/// u, ∇u (gu[i][j] = ∂u_i/∂x_j) at a point from the local velocity dofs.
+#[inline]
+fn velocity_at(x: &[f64], phi: &[f64; 9], g: &[[f64; 2]; 9]) -> ([f64; 2], [[f64; 2]; 2]) {
+    let mut u = [0.0; 2];
+    let mut gu = [[0.0; 2]; 2];
+    for a in 0..9 {
+        for i in 0..2 {
+            let ua = x[9 * i + a];
+            u[i] += ua * phi[a];
+            gu[i][0] += ua * g[a][0];
+            gu[i][1] += ua * g[a][1];
+        }
+    }
+    (u, gu)
+}
+
+impl NavierStokes<'_> {
+    /// Viscous flux σ_ij (ν ∂_j u_i, or ν(∂_j u_i + ∂_i u_j)) and convective term (u·∇)u.
+    #[inline]
+    fn flux_and_convection(&self, u: [f64; 2], gu: [[f64; 2]; 2]) -> ([[f64; 2]; 2], [f64; 2]) {
+        let nu = self.nu;
+        let flux = match self.viscous {
+            ViscousForm::Gradient => [[nu * gu[0][0], nu * gu[0][1]], [nu * gu[1][0], nu * gu[1][1]]],
+            ViscousForm::Symmetric => [
+                [2.0 * nu * gu[0][0], nu * (gu[0][1] + gu[1][0])],
+                [nu * (gu[1][0] + gu[0][1]), 2.0 * nu * gu[1][1]],
+            ],
+        };
+        let conv = if self.convection {
+            [
+                u[0] * gu[0][0] + u[1] * gu[0][1],
+                u[0] * gu[1][0] + u[1] * gu[1][1],
+            ]
+        } else {
+            [0.0; 2]
+        };
+        (flux, conv)
+    }
 }
 
 impl CellKernel for NavierStokes<'_> {
@@ -57,47 +133,39 @@ impl CellKernel for NavierStokes<'_> {
         let want_jacobian = jac.is_some();
         let mut jm = SMatrix::<f64, NS_LOCAL, NS_LOCAL>::zeros();
         let nu = self.nu;
+        let theta = self.theta;
+        let unsteady = self.is_unsteady();
+        debug_assert!(!unsteady || ctx.old.len() >= 18, "a θ-step needs the old state");
         for (q, pg) in ctx.points.iter().enumerate() {
             let phi = &ctx.q2_values[q];
             let g = &pg.grad;
             let w = pg.jxw;
             let psi = p1_disc::values(pg.x, ctx.centre);
-            // u, ∇u (gu[i][j] = ∂u_i/∂x_j), p at the point
-            let mut u = [0.0; 2];
-            let mut gu = [[0.0; 2]; 2];
-            for a in 0..9 {
-                for i in 0..2 {
-                    let ua = x[9 * i + a];
-                    u[i] += ua * phi[a];
-                    gu[i][0] += ua * g[a][0];
-                    gu[i][1] += ua * g[a][1];
-                }
-            }
+            let (u, gu) = velocity_at(x, phi, g);
             let p = psi[0] * x[P0] + psi[1] * x[P0 + 1] + psi[2] * x[P0 + 2];
             let div = gu[0][0] + gu[1][1];
             let f = self.forcing.map(|f| f(pg.x)).unwrap_or([0.0; 2]);
-            // viscous flux σ_ij = ν ∂_j u_i  or  ν (∂_j u_i + ∂_i u_j)
-            let flux = match self.viscous {
-                ViscousForm::Gradient => [[nu * gu[0][0], nu * gu[0][1]], [nu * gu[1][0], nu * gu[1][1]]],
-                ViscousForm::Symmetric => [
-                    [2.0 * nu * gu[0][0], nu * (gu[0][1] + gu[1][0])],
-                    [nu * (gu[1][0] + gu[0][1]), 2.0 * nu * gu[1][1]],
-                ],
-            };
-            let conv = if self.convection {
-                [
-                    u[0] * gu[0][0] + u[1] * gu[0][1],
-                    u[0] * gu[1][0] + u[1] * gu[1][1],
-                ]
-            } else {
-                [0.0; 2]
-            };
+            let (flux, conv) = self.flux_and_convection(u, gu);
+            // momentum "source" per component multiplying φ_a, and flux multiplying ∇φ_a
+            let mut src = [theta * (conv[0] - f[0]), theta * (conv[1] - f[1])];
+            let mut flx = [
+                [theta * flux[0][0], theta * flux[0][1]],
+                [theta * flux[1][0], theta * flux[1][1]],
+            ];
+            if unsteady {
+                let (u_old, gu_old) = velocity_at(ctx.old, phi, g);
+                let (flux_old, conv_old) = self.flux_and_convection(u_old, gu_old);
+                let f_old = self.forcing_old.map(|f| f(pg.x)).unwrap_or([0.0; 2]);
+                let eta = 1.0 - theta;
+                for i in 0..2 {
+                    src[i] += self.mass * (u[i] - u_old[i]) + eta * (conv_old[i] - f_old[i]);
+                    flx[i][0] += eta * flux_old[i][0];
+                    flx[i][1] += eta * flux_old[i][1];
+                }
+            }
             for a in 0..9 {
                 for i in 0..2 {
-                    r[9 * i + a] += w
-                        * (flux[i][0] * g[a][0] + flux[i][1] * g[a][1]
-                            + (conv[i] - f[i]) * phi[a]
-                            - p * g[a][i]);
+                    r[9 * i + a] += w * (flx[i][0] * g[a][0] + flx[i][1] * g[a][1] + src[i] * phi[a] - p * g[a][i]);
                 }
             }
             for k in 0..3 {
@@ -112,19 +180,22 @@ impl CellKernel for NavierStokes<'_> {
                         adv[b] = u[0] * g[b][0] + u[1] * g[b][1];
                     }
                 }
+                let wt = w * theta;
                 for a in 0..9 {
-                    let wa = w * phi[a];
+                    let wa = wt * phi[a];
                     for b in 0..9 {
-                        // ν ∇φ_a·∇φ_b + φ_a (u·∇φ_b), on the diagonal blocks i = k
-                        let diag = w * nu * (g[a][0] * g[b][0] + g[a][1] * g[b][1]) + wa * adv[b];
-                        // (δu·∇)u part: φ_b ∂_k u_i φ_a
+                        // θ[ν ∇φ_a·∇φ_b + φ_a (u·∇φ_b)] + ρ/k φ_a φ_b on the blocks i = k
+                        let diag = wt * nu * (g[a][0] * g[b][0] + g[a][1] * g[b][1])
+                            + wa * adv[b]
+                            + w * self.mass * phi[a] * phi[b];
+                        // (δu·∇)u part: θ φ_b ∂_k u_i φ_a
                         let pb = wa * phi[b];
                         for i in 0..2 {
                             for k in 0..2 {
                                 let mut v = if i == k { diag } else { 0.0 };
                                 if self.viscous == ViscousForm::Symmetric {
-                                    // ν ∂_i φ_b ∂_k φ_a
-                                    v += w * nu * g[b][i] * g[a][k];
+                                    // θ ν ∂_i φ_b ∂_k φ_a
+                                    v += wt * nu * g[b][i] * g[a][k];
                                 }
                                 if self.convection {
                                     v += pb * gu[i][k];
@@ -169,11 +240,13 @@ mod tests {
         let geo = CellGeometry::new(&mesh, QuadratureRule::gauss_square(3));
         let f = |p: [f64; 2]| [p[0].sin(), p[1] * p[0]];
         for viscous in [ViscousForm::Gradient, ViscousForm::Symmetric] {
+            let old: Vec<f64> = (0..NS_LOCAL).map(|i| ((i * 5 % 7) as f64 - 3.0) * 0.11).collect();
+            for (theta, mass) in [(1.0, 0.0), (0.5, 7.0)] {
             let k = NavierStokes {
-                nu: 0.3,
-                convection: true,
-                viscous,
-                forcing: Some(&f),
+                theta,
+                mass,
+                forcing_old: Some(&f),
+                ..NavierStokes::steady(0.3, true, viscous, Some(&f))
             };
             let c = 5;
             let ctx = CellContext {
@@ -181,6 +254,7 @@ mod tests {
                 points: geo.cell(c),
                 q2_values: &geo.tables.values,
                 centre: geo.centres[c],
+                old: &old,
             };
             let x: Vec<f64> = (0..NS_LOCAL).map(|i| ((i * 7 % 11) as f64 - 5.0) * 0.13).collect();
             let mut r = vec![0.0; NS_LOCAL];
@@ -201,7 +275,8 @@ mod tests {
                     max_err = max_err.max((fd - jac[i * NS_LOCAL + j]).abs());
                 }
             }
-            assert!(max_err / scale < 1e-8, "{viscous:?}: relative FD mismatch {}", max_err / scale);
+            assert!(max_err / scale < 1e-8, "{viscous:?} θ={theta}: relative FD mismatch {}", max_err / scale);
+            }
         }
     }
 }

@@ -155,7 +155,7 @@ fn manufactured_problem<'a>(
     mesh: &'a QuadMesh,
     nu: f64,
     convection: bool,
-    f: &'a Forcing,
+    f: &'a Forcing<'a>,
     g: &'a VelocityData,
     quadrature: usize,
     verbose: bool,
@@ -233,12 +233,12 @@ pub fn time_level(
     let asm = &sol.disc.assembler;
     let nu = viscosity(kind);
     let f = exact::forcing(nu, kind == FlowKind::NavierStokes);
-    let kernel = eulerfsi::navier_stokes::NavierStokes {
+    let kernel = eulerfsi::navier_stokes::NavierStokes::steady(
         nu,
-        convection: kind == FlowKind::NavierStokes,
-        viscous: ViscousForm::Gradient,
-        forcing: Some(&f),
-    };
+        kind == FlowKind::NavierStokes,
+        ViscousForm::Gradient,
+        Some(&f),
+    );
     let mut jac = asm.new_matrix();
     let mut r = vec![0.0; asm.n_dofs()];
     let mut t = LevelTimes {

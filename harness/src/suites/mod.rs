@@ -3,6 +3,7 @@
 pub mod lu_crosscheck;
 pub mod manufactured;
 pub mod mms;
+pub mod theta_order;
 
 use eulerfsi::flow::FlowError;
 use eulerfsi::linsolve::LinearSolverError;

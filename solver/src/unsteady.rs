@@ -1,0 +1,206 @@
+//! Time-dependent incompressible flow: θ-scheme steps solved monolithically by Newton.
+//!
+//! Each sub-step of the chosen [`TimeScheme`] is a nonlinear saddle-point problem in
+//! (uⁿ⁺¹, pⁿ⁺¹) (thesis §2.7–2.8): the Dirichlet values are set to g(tⁿ⁺¹), the kernel is
+//! `NavierStokes` with θᵢ, ρ/kᵢ and the forcing at both ends, and Newton starts from uⁿ.
+
+use crate::assembly::{Assembler, CellKernel};
+use crate::dofmap::DofMap;
+use crate::flow::{flow_fields, shift_pressure_to_zero_mean, FlowError};
+use crate::linsolve::LinearSolver;
+use crate::mesh::QuadMesh;
+use crate::navier_stokes::{NavierStokes, ViscousForm};
+use crate::newton::{self, NewtonReport, NewtonSettings, NonlinearSystem};
+use crate::quadrature::QuadratureRule;
+use crate::sparse::CscMatrix;
+use crate::time_scheme::TimeScheme;
+
+/// Time-dependent data g(x, t) or f(x, t).
+pub type SpaceTimeVector = dyn Fn([f64; 2], f64) -> [f64; 2] + Sync;
+
+pub enum UnsteadyBc<'a> {
+    Dirichlet(&'a SpaceTimeVector),
+    DoNothing,
+}
+
+pub struct UnsteadyFlow<'a> {
+    pub rho: f64,
+    pub nu: f64,
+    pub convection: bool,
+    pub viscous: ViscousForm,
+    pub forcing: Option<&'a SpaceTimeVector>,
+    pub boundary: Vec<(&'a str, UnsteadyBc<'a>)>,
+    pub scheme: TimeScheme,
+    pub quadrature: usize,
+    pub newton: NewtonSettings,
+}
+
+/// A flow problem on one mesh, ready to step.
+pub struct UnsteadyState {
+    pub assembler: Assembler,
+    /// (dof, boundary part) of each Dirichlet-constrained velocity dof, and its component.
+    dirichlet: Vec<(usize, usize, usize)>,
+    pub pinned_pressure: bool,
+    pub x: Vec<f64>,
+    pub t: f64,
+    pub steps: usize,
+    pub newton_iterations: usize,
+    pub assemble_s: f64,
+    pub factor_s: f64,
+    pub solve_s: f64,
+}
+
+impl UnsteadyState {
+    pub fn dofs(&self) -> &DofMap {
+        &self.assembler.dofs
+    }
+}
+
+struct StepSystem<'a> {
+    asm: &'a Assembler,
+    kernel: &'a dyn CellKernel,
+    old: &'a [f64],
+}
+
+impl NonlinearSystem for StepSystem<'_> {
+    fn n(&self) -> usize {
+        self.asm.n_dofs()
+    }
+    fn residual(&mut self, x: &[f64], r: &mut [f64]) {
+        self.asm.residual_with_old(self.kernel, x, self.old, r);
+    }
+    fn residual_and_jacobian(&mut self, x: &[f64], r: &mut [f64], jac: &mut CscMatrix) {
+        self.asm
+            .residual_and_jacobian_with_old(self.kernel, x, self.old, r, jac);
+    }
+    fn new_matrix(&self) -> CscMatrix {
+        self.asm.new_matrix()
+    }
+}
+
+impl<'a> UnsteadyFlow<'a> {
+    /// Dof map, pattern, constraints; the state starts from `initial(x)` for the velocity
+    /// (nodal interpolation) and zero pressure, at time `t0`.
+    pub fn start(
+        &self,
+        mesh: &QuadMesh,
+        initial: &dyn Fn([f64; 2]) -> [f64; 2],
+        t0: f64,
+    ) -> Result<UnsteadyState, FlowError> {
+        let dofs = DofMap::new(mesh, &flow_fields());
+        let (u1, u2) = (dofs.fields[0].offset, dofs.fields[1].offset);
+        let mut x = vec![0.0; dofs.n_dofs];
+        for (node, p) in dofs.q2_coords.iter().enumerate() {
+            let v = initial(*p);
+            x[u1 + node] = v[0];
+            x[u2 + node] = v[1];
+        }
+        for (name, _) in &self.boundary {
+            if mesh.boundary_part(name).is_none() {
+                return Err(FlowError::UnknownBoundary {
+                    name: name.to_string(),
+                    available: mesh
+                        .boundary_parts
+                        .iter()
+                        .map(|p| p.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                });
+            }
+        }
+        let mut dirichlet = Vec::new();
+        let mut all_dirichlet = true;
+        for (part_index, part) in mesh.boundary_parts.iter().enumerate() {
+            let bc = self
+                .boundary
+                .iter()
+                .position(|(n, _)| *n == part.name)
+                .ok_or_else(|| FlowError::MissingBoundary(part.name.clone()))?;
+            match self.boundary[bc].1 {
+                UnsteadyBc::Dirichlet(_) => {
+                    for node in dofs.boundary_q2_nodes(mesh, part_index) {
+                        dirichlet.push((u1 + node, bc, 0));
+                        dirichlet.push((u2 + node, bc, 1));
+                    }
+                }
+                UnsteadyBc::DoNothing => all_dirichlet = false,
+            }
+        }
+        let mut constrained: Vec<usize> = dirichlet.iter().map(|d| d.0).collect();
+        if all_dirichlet {
+            constrained.push(dofs.fields[2].offset);
+        }
+        let mut assembler = Assembler::new(mesh, dofs, QuadratureRule::gauss_square(self.quadrature));
+        assembler.set_constrained(&constrained);
+        let mut state = UnsteadyState {
+            assembler,
+            dirichlet,
+            pinned_pressure: all_dirichlet,
+            x,
+            t: t0,
+            steps: 0,
+            newton_iterations: 0,
+            assemble_s: 0.0,
+            factor_s: 0.0,
+            solve_s: 0.0,
+        };
+        self.apply_dirichlet(&mut state, t0);
+        Ok(state)
+    }
+
+    fn apply_dirichlet(&self, state: &mut UnsteadyState, t: f64) {
+        let u1 = state.assembler.dofs.fields[0].offset;
+        let u2 = state.assembler.dofs.fields[1].offset;
+        for &(dof, bc, comp) in &state.dirichlet {
+            if let UnsteadyBc::Dirichlet(g) = self.boundary[bc].1 {
+                let node = if comp == 0 { dof - u1 } else { dof - u2 };
+                state.x[dof] = g(state.assembler.dofs.q2_coords[node], t)[comp];
+            }
+        }
+    }
+
+    /// Advances `state` by one macro step of size `k` (all sub-steps of the scheme).
+    pub fn step(
+        &self,
+        state: &mut UnsteadyState,
+        k: f64,
+        solver: &mut dyn LinearSolver,
+    ) -> Result<Vec<NewtonReport>, FlowError> {
+        let mut reports = Vec::new();
+        for (ki, theta) in self.scheme.substeps(k) {
+            let (t_old, t_new) = (state.t, state.t + ki);
+            let old = state.x.clone();
+            let f_new = self.forcing.map(|f| move |x: [f64; 2]| f(x, t_new));
+            let f_old = self.forcing.map(|f| move |x: [f64; 2]| f(x, t_old));
+            let kernel = NavierStokes {
+                theta,
+                mass: self.rho / ki,
+                forcing_old: f_old.as_ref().map(|f| f as _),
+                ..NavierStokes::steady(
+                    self.nu,
+                    self.convection,
+                    self.viscous,
+                    f_new.as_ref().map(|f| f as _),
+                )
+            };
+            self.apply_dirichlet(state, t_new);
+            let mut system = StepSystem {
+                asm: &state.assembler,
+                kernel: &kernel,
+                old: &old,
+            };
+            let rep = newton::solve(&mut system, &mut state.x, solver, &self.newton)?;
+            if state.pinned_pressure {
+                shift_pressure_to_zero_mean(&state.assembler, &mut state.x);
+            }
+            state.t = t_new;
+            state.newton_iterations += rep.iterations;
+            state.assemble_s += rep.assemble_s;
+            state.factor_s += rep.factor_s;
+            state.solve_s += rep.solve_s;
+            reports.push(rep);
+        }
+        state.steps += 1;
+        Ok(reports)
+    }
+}
