@@ -11,7 +11,7 @@ use crate::suites::{lu_crosscheck, Levels};
 pub type CliResult = Result<ExitCode, Box<dyn std::error::Error>>;
 
 /// The suites `eulerfsi verify` knows.
-pub const SUITES: [&str; 4] = ["mms-stokes", "mms-ns", "lu-crosscheck", "theta-order"];
+pub const SUITES: [&str; 5] = ["mms-stokes", "mms-ns", "lu-crosscheck", "theta-order", "dfg-2d1"];
 
 pub struct VerifyArgs {
     pub suite: String,
@@ -42,6 +42,10 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
         "lu-crosscheck" => {
             let levels = args.levels.unwrap_or(Levels { first: 3, last: 6 });
             lu_crosscheck::run(levels, args.verbose)?
+        }
+        "dfg-2d1" => {
+            let levels = args.levels.unwrap_or(Levels { first: 1, last: 3 });
+            crate::suites::dfg::run(levels, &args.solver, args.verbose)?
         }
         "theta-order" => {
             let mut c = crate::suites::theta_order::ThetaOrderConfig::default();

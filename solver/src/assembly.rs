@@ -145,6 +145,18 @@ impl Assembler {
 
     /// R(x) for a kernel that also reads a previous state `old` (a θ-step).
     pub fn residual_with_old(&self, kernel: &dyn CellKernel, x: &[f64], old: &[f64], r: &mut [f64]) {
+        self.residual_unconstrained(kernel, x, old, r);
+        for (i, &c) in self.constrained.iter().enumerate() {
+            if c {
+                r[i] = 0.0;
+            }
+        }
+    }
+
+    /// R(x) with the rows of constrained dofs kept: tested with a discrete function that is
+    /// one on a boundary part, it gives the force on that part (the volume formulation of
+    /// drag and lift, Babuška & Miller 1984; John 2004 for the DFG benchmark).
+    pub fn residual_unconstrained(&self, kernel: &dyn CellKernel, x: &[f64], old: &[f64], r: &mut [f64]) {
         let nloc = self.dofs.local_len();
         assert_eq!(kernel.local_len(), nloc);
         r.iter_mut().for_each(|v| *v = 0.0);
@@ -161,11 +173,6 @@ impl Assembler {
             kernel.evaluate(&self.context(c, &old_loc), &x_loc, &mut r_loc, None);
             for (k, &g) in ld.iter().enumerate() {
                 r[g] += r_loc[k];
-            }
-        }
-        for (i, &c) in self.constrained.iter().enumerate() {
-            if c {
-                r[i] = 0.0;
             }
         }
     }

@@ -1,5 +1,6 @@
 //! The verification suites of `eulerfsi verify` (SPEC §5).
 
+pub mod dfg;
 pub mod lu_crosscheck;
 pub mod manufactured;
 pub mod mms;
