@@ -8,7 +8,8 @@
 //! [`quadrature`], [`element`] (Q2 and non-parametric P1disc) and [`geometry`] (the cell
 //! map), [`dofmap`] and [`assembly`], the physics terms ([`navier_stokes`]), [`newton`],
 //! [`linsolve`] (sparse LU back ends behind one trait), [`flow`] (a steady flow problem)
-//! and [`norms`] (error norms for verification).
+//! and [`norms`] (error norms for verification); input and output: [`gmsh`] (quadrilateral
+//! meshes from Gmsh `.msh` files) and [`vtk`] (`.vtu`/`.pvd` files for ParaView).
 
 // Index loops mirror the indices of the formulas they implement (a, b over basis functions,
 // i, j over components); iterator chains would hide that correspondence.
@@ -19,6 +20,7 @@ pub mod dofmap;
 pub mod element;
 pub mod flow;
 pub mod geometry;
+pub mod gmsh;
 pub mod linsolve;
 pub mod mesh;
 pub mod navier_stokes;
@@ -26,3 +28,4 @@ pub mod newton;
 pub mod norms;
 pub mod quadrature;
 pub mod sparse;
+pub mod vtk;
