@@ -8,7 +8,8 @@
 //! [`quadrature`], [`element`] (Q2 and non-parametric P1disc) and [`geometry`] (the cell
 //! map), [`dofmap`] and [`assembly`], the physics terms ([`navier_stokes`]), [`newton`],
 //! [`linsolve`] (sparse LU back ends behind one trait), [`flow`] (a steady flow problem)
-//! and [`norms`] (error norms for verification).
+//! and [`norms`] (error norms for verification); input and output: [`gmsh`] (quadrilateral
+//! meshes from Gmsh `.msh` files) and [`vtk`] (`.vtu`/`.pvd` files for ParaView).
 
 // Index loops mirror the indices of the formulas they implement (a, b over basis functions,
 // i, j over components); iterator chains would hide that correspondence.
@@ -20,6 +21,7 @@ pub mod element;
 pub mod flow;
 pub mod geometries;
 pub mod geometry;
+pub mod gmsh;
 pub mod linsolve;
 pub mod mesh;
 pub mod navier_stokes;
@@ -30,3 +32,4 @@ pub mod quadrature;
 pub mod sparse;
 pub mod time_scheme;
 pub mod unsteady;
+pub mod vtk;
