@@ -11,7 +11,13 @@ use crate::suites::{lu_crosscheck, Levels};
 pub type CliResult = Result<ExitCode, Box<dyn std::error::Error>>;
 
 /// The suites `eulerfsi verify` knows.
-pub const SUITES: [&str; 5] = ["mms-stokes", "mms-ns", "lu-crosscheck", "theta-order", "dfg-2d1"];
+pub const SUITES: [&str; 5] = [
+    "mms-stokes",
+    "mms-ns",
+    "lu-crosscheck",
+    "theta-order",
+    "dfg-2d1",
+];
 
 pub struct VerifyArgs {
     pub suite: String,

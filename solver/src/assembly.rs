@@ -56,29 +56,61 @@ impl Assembler {
         for c in 0..nc {
             dofs.cell_dofs(c, &mut cell_dofs[c * nloc..(c + 1) * nloc]);
         }
-        // Columns: every dof couples with every dof of every cell it belongs to.
-        let mut columns: Vec<Vec<usize>> = vec![Vec::new(); dofs.n_dofs];
+        // Dof → cells incidence (CSR), so that each column is built from the cells of its
+        // dof alone: a marker array deduplicates rows, and a second marker array maps a
+        // row to its position while the scatter table is filled — no search, no sort of
+        // long lists.
+        let n = dofs.n_dofs;
+        let mut cells_ptr = vec![0usize; n + 1];
+        for &g in &cell_dofs {
+            cells_ptr[g + 1] += 1;
+        }
+        for i in 0..n {
+            cells_ptr[i + 1] += cells_ptr[i];
+        }
+        let mut fill = cells_ptr.clone();
+        let mut cells_of = vec![(0usize, 0usize); cell_dofs.len()];
         for c in 0..nc {
-            let ld = &cell_dofs[c * nloc..(c + 1) * nloc];
-            for &j in ld {
-                columns[j].extend_from_slice(ld);
+            for (k, &g) in cell_dofs[c * nloc..(c + 1) * nloc].iter().enumerate() {
+                cells_of[fill[g]] = (c, k);
+                fill[g] += 1;
             }
         }
-        for (j, col) in columns.iter_mut().enumerate() {
-            col.push(j); // the diagonal is always present (constraint rows need it)
+        let mut marker = vec![usize::MAX; n];
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        col_ptr.push(0);
+        let mut row_idx = Vec::new();
+        for j in 0..n {
+            let start = row_idx.len();
+            // the diagonal is always present (constraint rows need it)
+            marker[j] = j;
+            row_idx.push(j);
+            for &(c, _) in &cells_of[cells_ptr[j]..cells_ptr[j + 1]] {
+                for &i in &cell_dofs[c * nloc..(c + 1) * nloc] {
+                    if marker[i] != j {
+                        marker[i] = j;
+                        row_idx.push(i);
+                    }
+                }
+            }
+            row_idx[start..].sort_unstable();
+            col_ptr.push(row_idx.len());
         }
-        let pattern = SparsityPattern::from_columns(dofs.n_dofs, columns);
+        let pattern = SparsityPattern::from_raw(n, col_ptr, row_idx);
         assert!(
             pattern.nnz() < u32::MAX as usize,
             "scatter table uses u32 positions"
         );
         let mut scatter = vec![0u32; nc * nloc * nloc];
-        for c in 0..nc {
-            let ld = &cell_dofs[c * nloc..(c + 1) * nloc];
-            for (i, &gi) in ld.iter().enumerate() {
-                for (j, &gj) in ld.iter().enumerate() {
-                    scatter[(c * nloc + i) * nloc + j] =
-                        pattern.position(gi, gj).expect("entry is in the pattern") as u32;
+        let mut position_of_row = vec![0u32; n];
+        let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
+        for j in 0..n {
+            for k in cp[j]..cp[j + 1] {
+                position_of_row[ri[k]] = k as u32;
+            }
+            for &(c, jl) in &cells_of[cells_ptr[j]..cells_ptr[j + 1]] {
+                for (il, &i) in cell_dofs[c * nloc..(c + 1) * nloc].iter().enumerate() {
+                    scatter[(c * nloc + il) * nloc + jl] = position_of_row[i];
                 }
             }
         }
@@ -86,7 +118,6 @@ impl Assembler {
             .map(|i| pattern.position(i, i).expect("diagonal in pattern"))
             .collect();
         let geometry = CellGeometry::new(mesh, rule);
-        let n = dofs.n_dofs;
         Self {
             dofs,
             geometry,

@@ -78,7 +78,9 @@ pub fn solve_level(level: usize, solver: &str, verbose: bool) -> Result<DfgValue
     // forces by the volume formulation
     let mut r = vec![0.0; dofs.n_dofs];
     asm.residual_unconstrained(&problem.kernel(), &x, &[], &mut r);
-    let cyl = mesh.boundary_part("cylinder").expect("the DFG mesh has a cylinder");
+    let cyl = mesh
+        .boundary_part("cylinder")
+        .expect("the DFG mesh has a cylinder");
     let (u1, u2) = (dofs.fields[0].offset, dofs.fields[1].offset);
     let (mut fx, mut fy) = (0.0, 0.0);
     for node in dofs.boundary_q2_nodes(&mesh, cyl) {
@@ -138,7 +140,10 @@ pub fn run(levels: Levels, solver: &str, verbose: bool) -> Result<SuiteResult, H
         row.insert("factor_s".into(), json!(v.factor_s));
         row.insert("solve_s".into(), json!(v.solve_s));
         if verbose {
-            pb.println(format!("dfg-2d1 level {level}: {}", serde_json::Value::Object(row.clone())));
+            pb.println(format!(
+                "dfg-2d1 level {level}: {}",
+                serde_json::Value::Object(row.clone())
+            ));
         }
         if ecd <= 1e-4 && ecl <= 1e-3 && edp <= 1e-4 && best.is_none() {
             best = Some((level, v.wall_s));
@@ -149,23 +154,41 @@ pub fn run(levels: Levels, solver: &str, verbose: bool) -> Result<SuiteResult, H
     pb.finish_and_clear();
     if let Some(last) = result.rows.last() {
         for k in ["err_cd", "err_cl", "err_dp"] {
-            result.summary.insert(format!("{k}_finest"), last[k].clone());
+            result
+                .summary
+                .insert(format!("{k}_finest"), last[k].clone());
         }
-        result.summary.insert("err_cd_finest_ceiling".into(), json!(1e-4));
-        result.summary.insert("err_cl_finest_ceiling".into(), json!(1e-3));
-        result.summary.insert("err_dp_finest_ceiling".into(), json!(1e-4));
+        result
+            .summary
+            .insert("err_cd_finest_ceiling".into(), json!(1e-4));
+        result
+            .summary
+            .insert("err_cl_finest_ceiling".into(), json!(1e-3));
+        result
+            .summary
+            .insert("err_dp_finest_ceiling".into(), json!(1e-4));
     }
     if let Some((level, wall)) = best {
-        result.summary.insert("first_level_meeting_all".into(), json!(level));
-        result.summary.insert("wall_s_first_level_meeting_all".into(), json!(wall));
+        result
+            .summary
+            .insert("first_level_meeting_all".into(), json!(level));
+        result
+            .summary
+            .insert("wall_s_first_level_meeting_all".into(), json!(wall));
     }
     let m = &mut result.meta;
     m.insert("key_columns".into(), json!(["level"]));
-    m.insert("error_columns".into(), json!(["err_cd", "err_cl", "err_dp"]));
+    m.insert(
+        "error_columns".into(),
+        json!(["err_cd", "err_cl", "err_dp"]),
+    );
     m.insert("time_columns".into(), json!(["wall_s"]));
     m.insert("h_column".into(), json!("h"));
     m.insert("expected_slopes".into(), json!({}));
-    m.insert("title".into(), json!("DFG benchmark 2D-1 (steady flow around a cylinder, Re = 20)"));
+    m.insert(
+        "title".into(),
+        json!("DFG benchmark 2D-1 (steady flow around a cylinder, Re = 20)"),
+    );
     m.insert(
         "description".into(),
         json!(format!(

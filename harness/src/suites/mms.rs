@@ -279,7 +279,10 @@ pub fn rate(e: [f64; 2], h: [f64; 2]) -> f64 {
 pub fn run(cfg: &MmsConfig) -> Result<SuiteResult, HarnessError> {
     let mut result = SuiteResult::new(cfg.suite_name());
     let nu = viscosity(cfg.kind);
-    let pb = super::progress(cfg.meshes.len() * cfg.levels.iter().count(), cfg.suite_name());
+    let pb = super::progress(
+        cfg.meshes.len() * cfg.levels.iter().count(),
+        cfg.suite_name(),
+    );
     for &mk in &cfg.meshes {
         let mut prev: Option<(f64, MmsErrors)> = None;
         let mut last_rates = None;

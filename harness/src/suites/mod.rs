@@ -99,14 +99,21 @@ pub fn references_dir() -> std::path::PathBuf {
 /// Reads one reference JSON file from `references/`.
 pub fn reference(name: &str) -> Result<serde_json::Value, HarnessError> {
     let path = references_dir().join(name);
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| HarnessError::Other(format!("cannot read reference {}: {e}", path.display())))?;
-    serde_json::from_str(&text)
-        .map_err(|e| HarnessError::Other(format!("reference {} is not valid JSON: {e}", path.display())))
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        HarnessError::Other(format!("cannot read reference {}: {e}", path.display()))
+    })?;
+    serde_json::from_str(&text).map_err(|e| {
+        HarnessError::Other(format!(
+            "reference {} is not valid JSON: {e}",
+            path.display()
+        ))
+    })
 }
 
 /// Our Stokes times beside NGSolve's (issue #2 figures) for the levels both have.
-pub fn speed_against_ngsolve(stokes: &crate::results::SuiteResult) -> Result<crate::results::SuiteResult, HarnessError> {
+pub fn speed_against_ngsolve(
+    stokes: &crate::results::SuiteResult,
+) -> Result<crate::results::SuiteResult, HarnessError> {
     use crate::results::{num, Row, SuiteResult};
     use serde_json::json;
     let peer = reference("ngsolve-stokes-q2p1.json")?;
@@ -121,7 +128,10 @@ pub fn speed_against_ngsolve(stokes: &crate::results::SuiteResult) -> Result<cra
         let mut row = Row::new();
         row.insert("level".into(), json!(level));
         row.insert("ndof".into(), ours["ndof"].clone());
-        let (na, ns) = (p["assemble_s"].as_f64().unwrap_or(f64::NAN), p["factor_solve_s"].as_f64().unwrap_or(f64::NAN));
+        let (na, ns) = (
+            p["assemble_s"].as_f64().unwrap_or(f64::NAN),
+            p["factor_solve_s"].as_f64().unwrap_or(f64::NAN),
+        );
         let oa = num(ours, "assemble_s").unwrap_or(f64::NAN);
         let setup = num(ours, "setup_s").unwrap_or(f64::NAN);
         let os = num(ours, "solve_s").unwrap_or(f64::NAN);
@@ -140,9 +150,20 @@ pub fn speed_against_ngsolve(stokes: &crate::results::SuiteResult) -> Result<cra
     m.insert("error_columns".into(), json!([]));
     m.insert(
         "time_columns".into(),
-        json!(["ngsolve_assemble_s", "assemble_s", "setup_s", "ngsolve_solve_s", "solve_s", "ngsolve_total_s", "total_s"]),
+        json!([
+            "ngsolve_assemble_s",
+            "assemble_s",
+            "setup_s",
+            "ngsolve_solve_s",
+            "solve_s",
+            "ngsolve_total_s",
+            "total_s"
+        ]),
     );
-    m.insert("title".into(), json!("Speed against NGSolve (Stokes, unit square, one thread)"));
+    m.insert(
+        "title".into(),
+        json!("Speed against NGSolve (Stokes, unit square, one thread)"),
+    );
     m.insert(
         "description".into(),
         json!(format!(
@@ -162,9 +183,11 @@ pub fn speed_against_ngsolve(stokes: &crate::results::SuiteResult) -> Result<cra
 pub fn progress(len: usize, suite: &str) -> indicatif::ProgressBar {
     let pb = indicatif::ProgressBar::new(len as u64);
     pb.set_style(
-        indicatif::ProgressStyle::with_template("{prefix:>14} [{bar:30}] {pos}/{len} {elapsed_precise} {msg}")
-            .expect("valid template")
-            .progress_chars("=> "),
+        indicatif::ProgressStyle::with_template(
+            "{prefix:>14} [{bar:30}] {pos}/{len} {elapsed_precise} {msg}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
     );
     pb.set_prefix(suite.to_string());
     pb

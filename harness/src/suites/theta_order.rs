@@ -43,7 +43,10 @@ fn coeffs(t: f64) -> ([f64; 3], [f64; 3]) {
 pub fn velocity(p: [f64; 2], t: f64) -> [f64; 2] {
     let ([a, b, _], _) = coeffs(t);
     let (x, y) = (p[0], p[1]);
-    [a * (x * x + y) + b * y * y, a * (x - 2.0 * x * y) + b * x * x]
+    [
+        a * (x * x + y) + b * y * y,
+        a * (x - 2.0 * x * y) + b * x * x,
+    ]
 }
 
 fn velocity_gradient(p: [f64; 2], t: f64) -> [[f64; 2]; 2] {
@@ -62,12 +65,21 @@ pub fn pressure(p: [f64; 2], t: f64) -> f64 {
 pub fn forcing(p: [f64; 2], t: f64) -> [f64; 2] {
     let ([a, b, c], [da, db, _]) = coeffs(t);
     let (x, y) = (p[0], p[1]);
-    let ut = [da * (x * x + y) + db * y * y, da * (x - 2.0 * x * y) + db * x * x];
+    let ut = [
+        da * (x * x + y) + db * y * y,
+        da * (x - 2.0 * x * y) + db * x * x,
+    ];
     // ΔU₁ = (2, 0), ΔU₂ = (2, 2)
     let lap = [2.0 * a + 2.0 * b, 2.0 * b];
     let (u, g) = (velocity(p, t), velocity_gradient(p, t));
-    let conv = [u[0] * g[0][0] + u[1] * g[0][1], u[0] * g[1][0] + u[1] * g[1][1]];
-    [ut[0] - NU * lap[0] + conv[0] + c, ut[1] - NU * lap[1] + conv[1] - c]
+    let conv = [
+        u[0] * g[0][0] + u[1] * g[0][1],
+        u[0] * g[1][0] + u[1] * g[1][1],
+    ];
+    [
+        ut[0] - NU * lap[0] + conv[0] + c,
+        ut[1] - NU * lap[1] + conv[1] - c,
+    ]
 }
 
 #[derive(Debug, Clone)]
@@ -132,11 +144,29 @@ pub fn errors_at_end(
     let mut eu = 0.0;
     for (i, name) in ["u1", "u2"].iter().enumerate() {
         let v = move |p: [f64; 2]| velocity(p, t)[i];
-        let e = field_error(state.dofs(), &geo, &state.x, name, &ExactScalar { value: &v, gradient: None });
+        let e = field_error(
+            state.dofs(),
+            &geo,
+            &state.x,
+            name,
+            &ExactScalar {
+                value: &v,
+                gradient: None,
+            },
+        );
         eu += e.l2 * e.l2;
     }
     let pe = move |p: [f64; 2]| pressure(p, t);
-    let ep = field_error(state.dofs(), &geo, &state.x, "p", &ExactScalar { value: &pe, gradient: None });
+    let ep = field_error(
+        state.dofs(),
+        &geo,
+        &state.x,
+        "p",
+        &ExactScalar {
+            value: &pe,
+            gradient: None,
+        },
+    );
     Ok((eu.sqrt(), ep.l2, state.newton_iterations))
 }
 
@@ -170,8 +200,12 @@ pub fn run(cfg: &ThetaOrderConfig) -> Result<SuiteResult, HarnessError> {
             let order_p = (p1 / p2).ln() / (d1 / d2).ln();
             let key = format!("order_{}", scheme.name());
             result.summary.insert(key.clone(), json!(order));
-            result.summary.insert(format!("{key}_floor"), json!(scheme.order() - 0.1));
-            result.summary.insert(format!("order_p_{}", scheme.name()), json!(order_p));
+            result
+                .summary
+                .insert(format!("{key}_floor"), json!(scheme.order() - 0.1));
+            result
+                .summary
+                .insert(format!("order_p_{}", scheme.name()), json!(order_p));
         }
     }
     pb.finish_and_clear();
@@ -215,7 +249,10 @@ mod tests {
         let f = forcing(p, t);
         let ([a, b, c], _) = coeffs(t);
         let (u, g) = (velocity(p, t), velocity_gradient(p, t));
-        let conv = [u[0] * g[0][0] + u[1] * g[0][1], u[0] * g[1][0] + u[1] * g[1][1]];
+        let conv = [
+            u[0] * g[0][0] + u[1] * g[0][1],
+            u[0] * g[1][0] + u[1] * g[1][1],
+        ];
         let lap = [2.0 * a + 2.0 * b, 2.0 * b];
         for i in 0..2 {
             let grad_p = if i == 0 { c } else { -c };
