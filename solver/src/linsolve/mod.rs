@@ -4,6 +4,7 @@
 use crate::sparse::CscMatrix;
 
 pub mod faer_lu;
+pub mod testmat;
 #[cfg(feature = "umfpack")]
 pub mod umfpack;
 
@@ -11,13 +12,19 @@ pub mod umfpack;
 #[derive(Debug, thiserror::Error)]
 pub enum LinearSolverError {
     #[error("{solver}: matrix is singular or numerically singular ({detail})")]
-    Singular { solver: &'static str, detail: String },
+    Singular {
+        solver: &'static str,
+        detail: String,
+    },
     #[error("{solver}: out of memory while factorising a {n}×{n} matrix")]
     OutOfMemory { solver: &'static str, n: usize },
     #[error("{solver}: solve called before a successful factorisation")]
     NotFactored { solver: &'static str },
     #[error("{solver}: {detail}")]
-    Backend { solver: &'static str, detail: String },
+    Backend {
+        solver: &'static str,
+        detail: String,
+    },
     #[error("unknown linear solver `{0}`; allowed: {1}")]
     Unknown(String, String),
 }
