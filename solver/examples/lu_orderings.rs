@@ -74,6 +74,7 @@ fn main() {
             }
             "--ns" => opts = SaddleOptions::navier_stokes_jacobian(),
             "--fill" => fill = true,
+            "--dirichlet-diag" => opts.dirichlet_keeps_pattern = false,
             "--orderings" => {
                 orderings = args.next().unwrap().split(',').map(String::from).collect()
             }
@@ -112,10 +113,34 @@ fn main() {
             let ord = match o.as_str() {
                 "colamd" => Ordering::Colamd,
                 "amd" => Ordering::AmdSym,
+                "amdata" => Ordering::AmdAtA,
                 "natural" => Ordering::Given((0..a.n()).collect()),
+                #[cfg(feature = "umfpack")]
+                "umfmetis" | "umfcolamd" => {
+                    let mut u = eulerfsi::linsolve::umfpack::Umfpack::new();
+                    if o == "umfmetis" {
+                        u.set_control(10, 3.0); // UMFPACK_ORDERING = METIS
+                    }
+                    u.factor(a).unwrap();
+                    println!(
+                        "    umfpack {o}: num {:.3}s lnz+unz-n {:?} ({})",
+                        u.timings().numeric_s,
+                        u.lu_nnz().map(|(l, u_)| l + u_ - a.n()),
+                        u.strategy_used()
+                    );
+                    Ordering::Given(u.column_permutation().unwrap())
+                }
                 _ => panic!("unknown ordering {o}"),
             };
-            let mut s = FaerLu::with_ordering(ord.clone());
+            let relax: Option<Vec<(usize, f64)>> = std::env::var("RELAX").ok().map(|v| {
+                v.split(';')
+                    .map(|p| {
+                        let (a, b) = p.split_once(',').unwrap();
+                        (a.parse().unwrap_or(usize::MAX), b.parse().unwrap())
+                    })
+                    .collect()
+            });
+            let mut s = FaerLu::with_ordering(ord.clone()).with_supernode_relax(relax.clone());
             s.factor(a).unwrap();
             let st = s.stats().unwrap();
             let f = if fill { s.factor_entries() } else { None };
@@ -130,7 +155,7 @@ fn main() {
                     st.nnz_lu_bound, st.n_supernodes
                 );
             }
-            let mut s = FaerLu::with_ordering(ord.clone());
+            let mut s = FaerLu::with_ordering(ord.clone()).with_supernode_relax(relax);
             report(&format!("faer {}", ord.label()), a, &mut s, f.map(|f| f.1));
         }
         #[cfg(feature = "umfpack")]
@@ -139,8 +164,9 @@ fn main() {
             report("umfpack", a, &mut u, None);
             if let Some((lnz, unz)) = u.lu_nnz() {
                 println!(
-                    "    umfpack lnz+unz-n {}  blas: {}",
+                    "    umfpack lnz+unz-n {} ({})  blas: {}",
                     lnz + unz - a.n(),
+                    u.strategy_used(),
                     eulerfsi::linsolve::umfpack::blas_kernel()
                 );
             }

@@ -40,6 +40,13 @@ use crate::sparse::{CscMatrix, SparsityPattern};
 
 const NAME: &str = "faer";
 
+/// Condition estimate from the probe solve at or above which the matrix is reported
+/// singular. A rank-deficient matrix factored in floating point gets pivots of rounding
+/// size, so its estimate is O(1/ε) ≈ 4.5e15 or infinite; at 1e14 a double-precision
+/// solution has at most a digit or two left. Regular FEM matrices stay orders below (the
+/// L7 Stokes matrix: see the `lu_orderings` example output).
+const SINGULAR_COND: f64 = 1e14;
+
 /// faer's rule for choosing the supernodal factorisation: estimated flops per factor entry
 /// above this value (`LU_SUPERNODAL_RATIO_FACTOR` × default threshold 1.0 in faer 0.24,
 /// `sparse/linalg/mod.rs`).
@@ -55,6 +62,10 @@ pub enum Ordering {
     /// elimination tree. Suited to (nearly) structurally symmetric matrices such as FEM
     /// saddle-point systems.
     AmdSym,
+    /// AMD on the explicitly formed pattern of AᵀA: the matrix whose Cholesky factor
+    /// bounds the LU factors under partial pivoting (George & Ng 1987), ordered by the
+    /// minimum-degree heuristic COLAMD approximates without forming it.
+    AmdAtA,
     /// A caller-supplied column permutation: `perm[k]` is the original column eliminated
     /// k-th. It is postordered on the column elimination tree (an equivalent reordering of
     /// the same elimination, done so supernodes are contiguous).
@@ -67,6 +78,7 @@ impl Ordering {
         match self {
             Ordering::Colamd => "colamd",
             Ordering::AmdSym => "amd(A+At)",
+            Ordering::AmdAtA => "amd(AtA)",
             Ordering::Given(_) => "given",
         }
     }
@@ -117,6 +129,9 @@ pub struct FaerLu {
     ordering: Ordering,
     par: Par,
     probe: bool,
+    relax: Option<Vec<(usize, f64)>>,
+    /// Test hook: force the supernodal (`Some(true)`) or simplicial variant.
+    force_supernodal: Option<bool>,
     symbolic: Option<Symbolic>,
     numeric: Numeric,
     factored: bool,
@@ -126,6 +141,7 @@ pub struct FaerLu {
     numeric_mem: MemBuffer,
     solve_mem: MemBuffer,
     probe_buf: Vec<f64>,
+    cond_estimate: f64,
     timings: SolverTimings,
 }
 
@@ -146,6 +162,8 @@ impl FaerLu {
             ordering,
             par: Par::Seq,
             probe: true,
+            relax: None,
+            force_supernodal: None,
             symbolic: None,
             numeric: Numeric::None,
             factored: false,
@@ -155,6 +173,7 @@ impl FaerLu {
             numeric_mem: MemBuffer::new(StackReq::EMPTY),
             solve_mem: MemBuffer::new(StackReq::EMPTY),
             probe_buf: Vec::new(),
+            cond_estimate: f64::NAN,
             timings: SolverTimings::default(),
         }
     }
@@ -173,6 +192,16 @@ impl FaerLu {
     /// matrices are then only detected by `solve_in_place`.
     pub fn without_singularity_probe(mut self) -> Self {
         self.probe = false;
+        self
+    }
+
+    /// Supernode amalgamation thresholds (faer's `SymbolicSupernodalParams::relax`: two
+    /// adjacent supernodes of `n` columns in total are merged if `n <= relax[k].0` and the
+    /// fraction of explicit zeros stays below `relax[k].1` for some k). `None`: faer's
+    /// default `[(4, 1.0), (16, 0.8), (48, 0.1), (usize::MAX, 0.05)]`.
+    pub fn with_supernode_relax(mut self, relax: Option<Vec<(usize, f64)>>) -> Self {
+        self.relax = relax;
+        self.symbolic = None;
         self
     }
 
@@ -202,6 +231,12 @@ impl FaerLu {
             },
             nnz_lu_bound: s.nnz_lu_bound,
         })
+    }
+
+    /// ‖A‖₁·‖A⁻¹·1‖∞ from the probe solve of the last `factor` (a cheap lower estimate of
+    /// the condition number κ₁-type growth); NaN when the probe is disabled.
+    pub fn condition_estimate(&self) -> f64 {
+        self.cond_estimate
     }
 
     /// The column permutation in use (`perm[k]` = original column eliminated k-th).
@@ -274,6 +309,20 @@ impl FaerLu {
                     &mut fwd,
                     &mut inv,
                     a_sym,
+                    amd::Control::default(),
+                    MemStack::new(&mut mem),
+                )
+                .map_err(|e| faer_err(e, n))?;
+            }
+            Ordering::AmdAtA => {
+                let (cp, ri) = ata_pattern(pat);
+                let ata = SymbolicSparseColMatRef::new_checked(n, n, &cp, None, &ri);
+                let mut mem = MemBuffer::try_new(amd::order_scratch::<usize>(n, ri.len()))
+                    .map_err(|_| oom(n))?;
+                amd::order(
+                    &mut fwd,
+                    &mut inv,
+                    ata,
                     amd::Control::default(),
                     MemStack::new(&mut mem),
                 )
@@ -365,7 +414,10 @@ impl FaerLu {
             bound += 2 * col_counts[j] - 1;
         }
         let nnz_lu_bound = bound.saturating_sub(n);
-        let kind = if n > 0 && flops / entries > SUPERNODAL_FLOPS_PER_ENTRY {
+        let supernodal = self
+            .force_supernodal
+            .unwrap_or(n > 0 && flops / entries > SUPERNODAL_FLOPS_PER_ENTRY);
+        let kind = if supernodal {
             let et = unsafe_free_etree(parent);
             let sym = supernodal::factorize_supernodal_symbolic_lu::<usize>(
                 a_sym,
@@ -374,7 +426,12 @@ impl FaerLu {
                 et,
                 &col_counts,
                 stack,
-                SymbolicSupernodalParams::default(),
+                SymbolicSupernodalParams {
+                    relax: self
+                        .relax
+                        .as_deref()
+                        .or(SymbolicSupernodalParams::default().relax),
+                },
             )
             .map_err(|e| faer_err(e, n))?;
             SymbolicKind::Supernodal(sym)
@@ -536,14 +593,27 @@ impl LinearSolver for FaerLu {
             probe.clear();
             probe.resize(a.n(), 1.0);
             let r = self.raw_solve(&mut probe);
-            let finite = probe.iter().all(|v| v.is_finite());
+            // (`f64::max` would skip NaN, so non-finite entries are mapped to ∞ first.)
+            let xmax = probe.iter().fold(0.0f64, |m, v| {
+                m.max(if v.is_finite() {
+                    v.abs()
+                } else {
+                    f64::INFINITY
+                })
+            });
             self.probe_buf = probe;
             r?;
-            if !finite {
+            // ‖A‖₁·‖x‖∞/‖b‖∞ with b = 1 is a lower bound on κ∞-like growth; NaN/∞ come
+            // from exact zero pivots, values ≥ 1/ε from pivots that are zero up to rounding.
+            self.cond_estimate = norm1(a) * xmax;
+            if self.cond_estimate.is_nan() || self.cond_estimate >= SINGULAR_COND {
                 self.factored = false;
                 return Err(LinearSolverError::Singular {
                     solver: NAME,
-                    detail: "zero pivot (non-finite probe solve)".into(),
+                    detail: format!(
+                        "probe solve gives condition estimate {:.1e} (zero pivot)",
+                        self.cond_estimate
+                    ),
                 });
             }
         }
@@ -594,6 +664,19 @@ fn ensure_mem(buf: &mut MemBuffer, req: StackReq, n: usize) -> Result<(), Linear
     Ok(())
 }
 
+/// Largest column sum of |a_ij|.
+fn norm1(a: &CscMatrix) -> f64 {
+    let cp = a.pattern.col_ptr();
+    (0..a.n())
+        .map(|j| {
+            a.values[cp[j]..cp[j + 1]]
+                .iter()
+                .map(|v| v.abs())
+                .sum::<f64>()
+        })
+        .fold(0.0, f64::max)
+}
+
 fn validate_pattern(p: &SparsityPattern) -> Result<(), LinearSolverError> {
     let (n, cp, ri) = (p.n(), p.col_ptr(), p.row_idx());
     for j in 0..n {
@@ -608,6 +691,32 @@ fn validate_pattern(p: &SparsityPattern) -> Result<(), LinearSolverError> {
         }
     }
     Ok(())
+}
+
+/// Pattern of AᵀA (symmetric, sorted columns, diagonal omitted): columns j and k are
+/// adjacent when they share a row of A.
+fn ata_pattern(p: &SparsityPattern) -> (Vec<usize>, Vec<usize>) {
+    let (n, cp, ri) = (p.n(), p.col_ptr(), p.row_idx());
+    let (tcp, tri, _) = transpose_pattern(p);
+    let mut mark = vec![usize::MAX; n];
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    col_ptr.push(0);
+    let mut row_idx = Vec::new();
+    for j in 0..n {
+        let start = row_idx.len();
+        mark[j] = j;
+        for &i in &ri[cp[j]..cp[j + 1]] {
+            for &k in &tri[tcp[i]..tcp[i + 1]] {
+                if mark[k] != j {
+                    mark[k] = j;
+                    row_idx.push(k);
+                }
+            }
+        }
+        row_idx[start..].sort_unstable();
+        col_ptr.push(row_idx.len());
+    }
+    (col_ptr, row_idx)
 }
 
 /// Pattern of Aᵀ in CSC (sorted rows) with the source position of every entry.
@@ -707,5 +816,264 @@ impl std::fmt::Write for DebugCounter {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops mirror the matrix notation
+pub(crate) mod tests {
+    use super::*;
+    use crate::linsolve::testmat::{q2p1_saddle_point, SaddleOptions};
+
+    /// Dense LU solve (nalgebra, partial pivoting) as the reference.
+    pub(crate) fn dense_solve(a: &CscMatrix, b: &[f64]) -> Vec<f64> {
+        let n = a.n();
+        let d = a.to_dense();
+        let m = nalgebra::DMatrix::from_fn(n, n, |i, j| d[i][j]);
+        let x = m
+            .lu()
+            .solve(&nalgebra::DVector::from_column_slice(b))
+            .expect("dense reference is regular");
+        x.as_slice().to_vec()
+    }
+
+    pub(crate) fn rel_diff(x: &[f64], y: &[f64]) -> f64 {
+        let num = x.iter().zip(y).map(|(a, b)| (a - b) * (a - b)).sum::<f64>();
+        let den = y.iter().map(|b| b * b).sum::<f64>();
+        (num / den).sqrt()
+    }
+
+    /// A small nonsymmetric matrix with a nonsymmetric pattern and a couple of zero
+    /// diagonal entries (rows need pivoting).
+    pub(crate) fn small_unsymmetric() -> CscMatrix {
+        let n = 9;
+        let mut cols = vec![Vec::new(); n];
+        let mut entries = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                let keep = (i == j && j % 4 != 1) || (i + 2 * j) % 5 == 0 || i == (j + 1) % n;
+                if keep {
+                    cols[j].push(i);
+                    let v = if i == j {
+                        4.0 + j as f64
+                    } else {
+                        ((i * 7 + j * 3) % 11) as f64 - 5.0
+                    };
+                    entries.push((i, j, v));
+                }
+            }
+        }
+        let pat = Arc::new(SparsityPattern::from_columns(n, cols));
+        let mut a = CscMatrix::zeros(pat.clone());
+        for (i, j, v) in entries {
+            a.values[pat.position(i, j).unwrap()] = v;
+        }
+        a
+    }
+
+    fn rhs(n: usize) -> Vec<f64> {
+        (0..n).map(|i| 1.0 + (i as f64 * 0.7).sin()).collect()
+    }
+
+    fn all_orderings(n: usize) -> Vec<Ordering> {
+        vec![
+            Ordering::Colamd,
+            Ordering::AmdSym,
+            Ordering::AmdAtA,
+            Ordering::Given((0..n).rev().collect()),
+        ]
+    }
+
+    fn check_against_dense(a: &CscMatrix, s: &mut FaerLu, tol: f64) {
+        let b = rhs(a.n());
+        let xd = dense_solve(a, &b);
+        s.factor(a).unwrap();
+        let mut x = b.clone();
+        s.solve_in_place(&mut x).unwrap();
+        let d = rel_diff(&x, &xd);
+        assert!(
+            d < tol,
+            "{:?}: relative difference to dense {d:e}",
+            s.ordering()
+        );
+        let r = a.residual_norm(&x, &b) / b.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!(r < 1e-13, "{:?}: relative residual {r:e}", s.ordering());
+    }
+
+    #[test]
+    fn small_unsymmetric_matches_dense_all_orderings_both_variants() {
+        let a = small_unsymmetric();
+        for o in all_orderings(a.n()) {
+            for sn in [false, true] {
+                let mut s = FaerLu::with_ordering(o.clone());
+                s.force_supernodal = Some(sn);
+                check_against_dense(&a, &mut s, 1e-12);
+                assert_eq!(s.stats().unwrap().supernodal, sn);
+            }
+        }
+    }
+
+    #[test]
+    fn saddle_point_with_zero_block_matches_dense() {
+        // 6×6 cells: 2·13² + 3·36 = 446 unknowns, 108 of them with a zero diagonal.
+        for opt in [
+            SaddleOptions::stokes(),
+            SaddleOptions::navier_stokes_jacobian(),
+        ] {
+            let a = q2p1_saddle_point(6, opt);
+            for o in all_orderings(a.n()) {
+                for sn in [false, true] {
+                    let mut s = FaerLu::with_ordering(o.clone());
+                    s.force_supernodal = Some(sn);
+                    check_against_dense(&a, &mut s, 1e-9);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn symbolic_analysis_is_reused_for_the_same_pattern_arc() {
+        let a = q2p1_saddle_point(6, SaddleOptions::navier_stokes_jacobian());
+        let mut s = FaerLu::new();
+        s.factor(&a).unwrap();
+        assert!(s.timings().symbolic_s > 0.0);
+        let perm = s.col_perm().unwrap().to_vec();
+        // Same Arc, other values (a different Newton iterate).
+        let mut a2 = a.clone();
+        for (k, v) in a2.values.iter_mut().enumerate() {
+            *v *= 1.0 + 0.25 * ((k % 7) as f64 / 7.0);
+        }
+        check_against_dense(&a2, &mut s, 1e-9);
+        assert_eq!(s.timings().symbolic_s, 0.0, "symbolic analysis redone");
+        assert!(s.timings().numeric_s > 0.0);
+        assert_eq!(s.col_perm().unwrap(), perm.as_slice());
+        // An equal pattern in a different Arc is analysed again.
+        let a3 = CscMatrix {
+            pattern: Arc::new((*a.pattern).clone()),
+            values: a.values.clone(),
+        };
+        s.factor(&a3).unwrap();
+        assert!(s.timings().symbolic_s > 0.0);
+    }
+
+    #[test]
+    fn singular_matrices_return_err() {
+        let n = 6;
+        // (1) Full pattern, rank-deficient values: column 3 = column 1 + column 2 of a
+        // well-conditioned matrix, so the last pivot is zero only up to rounding.
+        let cols: Vec<Vec<usize>> = (0..n).map(|_| (0..n).collect()).collect();
+        let pat = Arc::new(SparsityPattern::from_columns(n, cols));
+        let mut a = CscMatrix::zeros(pat.clone());
+        let w = |i: usize, j: usize| {
+            if i == j {
+                3.0
+            } else {
+                0.1 * (1 + (i * 5 + j * 3) % 7) as f64
+            }
+        };
+        for j in 0..n {
+            for i in 0..n {
+                let v = if j == 3 { w(i, 1) + w(i, 2) } else { w(i, j) };
+                a.values[pat.position(i, j).unwrap()] = v;
+            }
+        }
+        // (2) All values zero.
+        let z = CscMatrix::zeros(pat.clone());
+        // (3) Structurally singular: an empty column and an empty row.
+        let mut cols: Vec<Vec<usize>> = (0..n).map(|j| vec![j]).collect();
+        cols[2].clear();
+        cols[4] = vec![1, 4];
+        let pat3 = Arc::new(SparsityPattern::from_columns(n, cols));
+        let mut e = CscMatrix::zeros(pat3);
+        e.values.iter_mut().for_each(|v| *v = 1.0);
+        // (4) Saddle point whose pressure is not fixed: every velocity row Dirichlet except
+        // none -> constant pressure in the kernel? Use a zero B instead: zero pressure rows.
+        let mut s4 = q2p1_saddle_point(3, SaddleOptions::stokes());
+        let nq2 = 49;
+        let (cp, ri) = (s4.pattern.col_ptr().to_vec(), s4.pattern.row_idx().to_vec());
+        for j in 0..s4.n() {
+            for k in cp[j]..cp[j + 1] {
+                if ri[k] >= 2 * nq2 {
+                    s4.values[k] = 0.0;
+                }
+            }
+        }
+        for (name, m) in [
+            ("rank-deficient", &a),
+            ("zero", &z),
+            ("structural", &e),
+            ("saddle", &s4),
+        ] {
+            for o in all_orderings(m.n()) {
+                for sn in [false, true] {
+                    let mut s = FaerLu::with_ordering(o.clone());
+                    s.force_supernodal = Some(sn);
+                    match s.factor(m) {
+                        Err(LinearSolverError::Singular { .. }) => {}
+                        other => panic!("{name} {o:?} supernodal={sn}: expected Singular, got {other:?} (cond est {:e})", s.condition_estimate()),
+                    }
+                    let mut x = vec![1.0; m.n()];
+                    assert!(
+                        s.solve_in_place(&mut x).is_err(),
+                        "{name}: solve after failed factor"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn errors_instead_of_panics_on_bad_input() {
+        let a = small_unsymmetric();
+        let mut s = FaerLu::new();
+        let mut x = vec![0.0; a.n()];
+        assert!(matches!(
+            s.solve_in_place(&mut x),
+            Err(LinearSolverError::NotFactored { .. })
+        ));
+        s.factor(&a).unwrap();
+        let mut short = vec![0.0; a.n() - 1];
+        assert!(s.solve_in_place(&mut short).is_err());
+        let mut g = FaerLu::with_ordering(Ordering::Given(vec![0; a.n()]));
+        assert!(g.factor(&a).is_err());
+        let mut g = FaerLu::with_ordering(Ordering::Given(vec![0, 1]));
+        assert!(g.factor(&a).is_err());
+    }
+
+    #[test]
+    fn factor_entries_counts_the_supernodal_storage() {
+        // Diagonal matrix: L = I, U = D, so exactly n stored entries, n nonzero ones.
+        let n = 5;
+        let pat = Arc::new(SparsityPattern::from_columns(
+            n,
+            (0..n).map(|j| vec![j]).collect(),
+        ));
+        let mut a = CscMatrix::zeros(pat);
+        a.values
+            .iter_mut()
+            .enumerate()
+            .for_each(|(k, v)| *v = 1.0 + k as f64);
+        for sn in [false, true] {
+            let mut s = FaerLu::with_ordering(Ordering::Colamd);
+            s.force_supernodal = Some(sn);
+            s.factor(&a).unwrap();
+            let (stored, nonzero) = s.factor_entries().unwrap();
+            assert!(stored >= n && nonzero == n, "{sn}: {stored} {nonzero}");
+        }
+        // A dense 4×4: L+U holds all 16 entries.
+        let n = 4;
+        let pat = Arc::new(SparsityPattern::from_columns(
+            n,
+            (0..n).map(|_| (0..n).collect()).collect(),
+        ));
+        let mut a = CscMatrix::zeros(pat);
+        a.values
+            .iter_mut()
+            .enumerate()
+            .for_each(|(k, v)| *v = 1.0 + (k * k % 7) as f64);
+        let mut s = FaerLu::with_ordering(Ordering::Colamd);
+        s.force_supernodal = Some(true);
+        s.factor(&a).unwrap();
+        assert_eq!(s.factor_entries().unwrap().0, 16);
     }
 }

@@ -38,6 +38,9 @@ pub struct SaddleOptions {
     pub wind: f64,
     /// Include the Newton blocks N (couples the two velocity components).
     pub newton: bool,
+    /// Dirichlet rows keep the full pattern with zero values (`true`, what an assembly
+    /// that imposes boundary values after assembling does) or hold the diagonal only.
+    pub dirichlet_keeps_pattern: bool,
 }
 
 impl SaddleOptions {
@@ -48,6 +51,7 @@ impl SaddleOptions {
             sigma: 0.0,
             wind: 0.0,
             newton: false,
+            dirichlet_keeps_pattern: true,
         }
     }
     /// A Newton Jacobian of Navier–Stokes-like flow: ν = 10⁻², σ = 10, |w| ~ 1.
@@ -57,6 +61,7 @@ impl SaddleOptions {
             sigma: 10.0,
             wind: 1.0,
             newton: true,
+            dirichlet_keeps_pattern: true,
         }
     }
 }
@@ -94,6 +99,7 @@ fn wind(x: f64, y: f64, s: f64) -> ([f64; 2], [[f64; 2]; 2]) {
 /// Assembles the Q2/P1disc saddle-point matrix described in the module docs on an `n×n`
 /// grid of the unit square. Dof order: u₁ nodes, u₂ nodes (lexicographic on the
 /// (2n+1)² Q2 node grid), then 3 pressure dofs per cell (cells lexicographic).
+#[allow(clippy::needless_range_loop)] // element loops read like the formulas
 pub fn q2p1_saddle_point(n: usize, opt: SaddleOptions) -> CscMatrix {
     assert!(n >= 1);
     let nn = 2 * n + 1; // Q2 nodes per direction
@@ -111,6 +117,18 @@ pub fn q2p1_saddle_point(n: usize, opt: SaddleOptions) -> CscMatrix {
         }
         v
     };
+
+    // Dirichlet dofs: velocity on x = 0, y = 0, y = 1.
+    let is_dirichlet = |node: usize| {
+        let (ix, iy) = (node % nn, node / nn);
+        ix == 0 || iy == 0 || iy == nn - 1
+    };
+    let mut dir = vec![false; ndof];
+    for c in 0..2 {
+        for node in 0..nq2 {
+            dir[udof(c, node)] = is_dirichlet(node);
+        }
+    }
 
     // Pattern: per column, the rows coupled to it through a shared cell.
     let mut cols: Vec<Vec<usize>> = vec![Vec::new(); ndof];
@@ -139,6 +157,14 @@ pub fn q2p1_saddle_point(n: usize, opt: SaddleOptions) -> CscMatrix {
             }
         }
     }
+    if !opt.dirichlet_keeps_pattern {
+        for (j, col) in cols.iter_mut().enumerate() {
+            col.retain(|&i| !dir[i] || i == j);
+            if dir[j] {
+                col.push(j);
+            }
+        }
+    }
     let pattern = Arc::new(SparsityPattern::from_columns(ndof, cols));
     let mut a = CscMatrix::zeros(pattern.clone());
 
@@ -147,8 +173,11 @@ pub fn q2p1_saddle_point(n: usize, opt: SaddleOptions) -> CscMatrix {
     let gp = [0.5 - g, 0.5, 0.5 + g];
     let gw = [5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0];
     let mut add = |i: usize, j: usize, v: f64| {
-        let k = pattern.position(i, j).expect("entry in pattern");
-        a.values[k] += v;
+        if let Some(k) = pattern.position(i, j) {
+            a.values[k] += v;
+        } else {
+            debug_assert!(dir[i], "({i}, {j}) missing from the pattern");
+        }
     };
     for cj in 0..n {
         for ci in 0..n {
@@ -221,17 +250,7 @@ pub fn q2p1_saddle_point(n: usize, opt: SaddleOptions) -> CscMatrix {
         }
     }
 
-    // Dirichlet rows: unit rows, pattern kept.
-    let is_dirichlet = |node: usize| {
-        let (ix, iy) = (node % nn, node / nn);
-        ix == 0 || iy == 0 || iy == nn - 1
-    };
-    let mut dir = vec![false; ndof];
-    for c in 0..2 {
-        for node in 0..nq2 {
-            dir[udof(c, node)] = is_dirichlet(node);
-        }
-    }
+    // Dirichlet rows: unit rows.
     let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
     for j in 0..ndof {
         for k in cp[j]..cp[j + 1] {
@@ -315,6 +334,7 @@ pub fn read_matrix_market(path: &std::path::Path) -> std::io::Result<CscMatrix> 
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
 

@@ -147,6 +147,44 @@ impl Umfpack {
         format!("strategy {s}, ordering {o}")
     }
 
+    /// The final column permutation of the current symbolic analysis (`Q` of
+    /// `umfpack_dl_get_symbolic`: column `q[k]` of A is the k-th pivot column), e.g. to
+    /// hand UMFPACK's (METIS or COLAMD) ordering to another solver.
+    pub fn column_permutation(&self) -> Option<Vec<usize>> {
+        if self.symbolic.is_null() {
+            return None;
+        }
+        let n = self.ap.len() - 1;
+        let (mut nr, mut nc, mut n1, mut nz, mut nfr, mut nch) = (0i64, 0, 0, 0, 0, 0);
+        // Sizes first (all arrays may be NULL), then the permutation.
+        let mut p = vec![0i64; n];
+        let mut q = vec![0i64; n];
+        let nul = std::ptr::null_mut();
+        // SAFETY: live Symbolic; P and Q hold n entries, the other outputs are optional
+        // (NULL) per umfpack_get_symbolic.h.
+        let s = unsafe {
+            ss::umfpack_dl_get_symbolic(
+                &mut nr,
+                &mut nc,
+                &mut n1,
+                &mut nz,
+                &mut nfr,
+                &mut nch,
+                p.as_mut_ptr(),
+                q.as_mut_ptr(),
+                nul,
+                nul,
+                nul,
+                nul,
+                nul,
+                nul,
+                nul,
+                self.symbolic,
+            )
+        };
+        (s == 0).then(|| q.into_iter().map(|v| v as usize).collect())
+    }
+
     fn free_numeric(&mut self) {
         if !self.numeric.is_null() {
             // SAFETY: a Numeric object from umfpack_dl_numeric, freed once, pointer nulled.
@@ -339,5 +377,101 @@ pub fn blas_kernel() -> String {
             config.unwrap_or_else(|| "config unknown".into())
         ),
         (None, _) => format!("unknown BLAS (not OpenBLAS): dgemm_ from {lib}; {coretype}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linsolve::faer_lu::tests::{dense_solve, rel_diff, small_unsymmetric};
+    use crate::linsolve::faer_lu::{FaerLu, Ordering};
+    use crate::linsolve::testmat::{q2p1_saddle_point, SaddleOptions};
+
+    fn solve(s: &mut dyn LinearSolver, a: &CscMatrix, b: &[f64]) -> Vec<f64> {
+        s.factor(a).unwrap();
+        let mut x = b.to_vec();
+        s.solve_in_place(&mut x).unwrap();
+        x
+    }
+
+    #[test]
+    fn matches_dense_on_unsymmetric_and_saddle_point() {
+        let mats = [
+            small_unsymmetric(),
+            q2p1_saddle_point(6, SaddleOptions::stokes()),
+            q2p1_saddle_point(6, SaddleOptions::navier_stokes_jacobian()),
+        ];
+        for a in &mats {
+            let b: Vec<f64> = (0..a.n()).map(|i| (i as f64 * 0.3).cos()).collect();
+            let x = solve(&mut Umfpack::new(), a, &b);
+            let d = rel_diff(&x, &dense_solve(a, &b));
+            assert!(d < 1e-9, "n = {}: {d:e}", a.n());
+        }
+    }
+
+    #[test]
+    fn faer_and_umfpack_agree() {
+        // The Navier–Stokes-like Jacobian (σ = 10) is well enough conditioned for a 1e-12
+        // comparison at this size; every faer ordering is checked.
+        let a = q2p1_saddle_point(8, SaddleOptions::navier_stokes_jacobian());
+        let b: Vec<f64> = (0..a.n()).map(|i| 1.0 + (i as f64 * 0.7).sin()).collect();
+        let xu = solve(&mut Umfpack::new(), &a, &b);
+        for o in [Ordering::Colamd, Ordering::AmdSym, Ordering::AmdAtA] {
+            let xf = solve(&mut FaerLu::with_ordering(o.clone()), &a, &b);
+            let d = rel_diff(&xf, &xu);
+            assert!(d < 1e-12, "{o:?}: faer vs UMFPACK {d:e}");
+        }
+    }
+
+    #[test]
+    fn symbolic_reused_for_same_pattern_arc() {
+        let a = q2p1_saddle_point(6, SaddleOptions::navier_stokes_jacobian());
+        let mut u = Umfpack::new();
+        let b = vec![1.0; a.n()];
+        solve(&mut u, &a, &b);
+        assert!(u.timings().symbolic_s > 0.0);
+        let mut a2 = a.clone();
+        a2.values
+            .iter_mut()
+            .enumerate()
+            .for_each(|(k, v)| *v *= 1.0 + (k % 5) as f64 * 0.1);
+        let x = solve(&mut u, &a2, &b);
+        assert_eq!(u.timings().symbolic_s, 0.0);
+        assert!(rel_diff(&x, &dense_solve(&a2, &b)) < 1e-9);
+        let (lnz, unz) = u.lu_nnz().unwrap();
+        assert!(lnz >= a.n() && unz >= a.n());
+        let q = u.column_permutation().unwrap();
+        let mut seen = vec![false; a.n()];
+        q.iter().for_each(|&j| seen[j] = true);
+        assert!(seen.iter().all(|&s| s), "Q is a permutation");
+    }
+
+    #[test]
+    fn singular_is_an_error() {
+        let n = 4;
+        let pat = Arc::new(SparsityPattern::from_columns(
+            n,
+            (0..n).map(|_| (0..n).collect()).collect(),
+        ));
+        let mut a = CscMatrix::zeros(pat);
+        a.values.iter_mut().for_each(|v| *v = 1.0);
+        let mut u = Umfpack::new();
+        assert!(matches!(
+            u.factor(&a),
+            Err(LinearSolverError::Singular { .. })
+        ));
+        let mut x = vec![1.0; n];
+        assert!(matches!(
+            u.solve_in_place(&mut x),
+            Err(LinearSolverError::NotFactored { .. })
+        ));
+    }
+
+    #[test]
+    fn blas_kernel_names_the_library_and_the_coretype_variable() {
+        // Link-time resolution of dgemm_ must have happened for UMFPACK to work at all.
+        let s = blas_kernel();
+        assert!(s.contains("OPENBLAS_CORETYPE"), "{s}");
+        assert!(!s.contains("dgemm_ not found"), "{s}");
     }
 }
