@@ -76,7 +76,13 @@ fn main() {
             "--fill" => fill = true,
             "--dirichlet-diag" => opts.dirichlet_keeps_pattern = false,
             "--orderings" => {
-                orderings = args.next().unwrap().split(',').map(String::from).collect()
+                orderings = args
+                    .next()
+                    .unwrap()
+                    .split(',')
+                    .filter(|s| !s.is_empty())
+                    .map(String::from)
+                    .collect()
             }
             f => files.push(f.into()),
         }
@@ -114,12 +120,18 @@ fn main() {
                 "colamd" => Ordering::Colamd,
                 "amd" => Ordering::AmdSym,
                 "amdata" => Ordering::AmdAtA,
+                "nd" => Ordering::NestedDissection,
+                #[cfg(feature = "umfpack")]
+                "metis" => Ordering::Metis,
                 "natural" => Ordering::Given((0..a.n()).collect()),
                 #[cfg(feature = "umfpack")]
-                "umfmetis" | "umfcolamd" => {
+                "umfmetis" | "umfcolamd" | "umfmetissym" => {
                     let mut u = eulerfsi::linsolve::umfpack::Umfpack::new();
-                    if o == "umfmetis" {
+                    if o.starts_with("umfmetis") {
                         u.set_control(10, 3.0); // UMFPACK_ORDERING = METIS
+                    }
+                    if o == "umfmetissym" {
+                        u.set_control(5, 3.0); // UMFPACK_STRATEGY = SYMMETRIC: METIS(A+A')
                     }
                     u.factor(a).unwrap();
                     println!(
@@ -155,6 +167,9 @@ fn main() {
                     st.nnz_lu_bound, st.n_supernodes
                 );
             }
+            if let Some(c) = Some(s.condition_estimate()).filter(|c| c.is_finite()) {
+                println!("    condition estimate (probe) {c:.2e}");
+            }
             let mut s = FaerLu::with_ordering(ord.clone()).with_supernode_relax(relax);
             report(&format!("faer {}", ord.label()), a, &mut s, f.map(|f| f.1));
         }
@@ -164,9 +179,10 @@ fn main() {
             report("umfpack", a, &mut u, None);
             if let Some((lnz, unz)) = u.lu_nnz() {
                 println!(
-                    "    umfpack lnz+unz-n {} ({})  blas: {}",
+                    "    umfpack lnz+unz-n {} ({}, rcond {:.1e})  blas: {}",
                     lnz + unz - a.n(),
                     u.strategy_used(),
+                    u.rcond(),
                     eulerfsi::linsolve::umfpack::blas_kernel()
                 );
             }

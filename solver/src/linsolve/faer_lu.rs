@@ -4,13 +4,18 @@
 //! Larimore, Ng 2004). This module drives faer 0.24's lower-level building blocks instead
 //! (`sparse::linalg::lu::{supernodal, simplicial}`, `qr::{col_etree, postorder,
 //! column_counts_ata}`), which take an explicit column permutation, so the ordering can be
-//! chosen: COLAMD as faer does, AMD on the pattern of A + Aᵀ (Amestoy, Davis, Duff 1996;
-//! what UMFPACK's "symmetric strategy" does for matrices with a nearly symmetric pattern,
-//! Davis 2004, ACM TOMS 30:196), or a permutation supplied by the caller. The pipeline after
-//! the ordering is the one of faer's `factorize_symbolic_lu`: column elimination tree of
-//! A·Q, its postorder, column counts of the Cholesky factor of (AQ)ᵀ(AQ) (the George–Ng
-//! bound on the LU structure under any row pivoting), then the simplicial/supernodal choice
-//! with faer's own flop-per-entry rule.
+//! chosen ([`Ordering`]): COLAMD as faer does, AMD on A + Aᵀ (Amestoy, Davis, Duff 1996; the
+//! ordering of UMFPACK's symmetric strategy), AMD on AᵀA, nested dissection (`nd.rs`),
+//! METIS on AᵀA (feature `umfpack`), or a permutation supplied by the caller. The pipeline
+//! after the ordering is the one of faer's `factorize_symbolic_lu`: column elimination
+//! tree of A·Q, its postorder, column counts of the Cholesky factor of (AQ)ᵀ(AQ) (the
+//! George–Ng bound on the LU structure under any row pivoting), then the
+//! simplicial/supernodal choice with faer's own flop-per-entry rule.
+//!
+//! Which ordering wins is decided by that bound: faer pivots strictly by magnitude, and in
+//! a saddle-point matrix the zero pressure block makes it leave the diagonal, so orderings
+//! for the symmetric structure (AMD on A + Aᵀ) lose badly; orderings for AᵀA win, nested
+//! dissection (METIS) most. See [`default_ordering`].
 //!
 //! The symbolic analysis is kept while the matrix' pattern is the same `Arc` (pointer
 //! identity, see `sparse.rs`), so a Newton loop pays the ordering once per mesh.
@@ -66,10 +71,40 @@ pub enum Ordering {
     /// bounds the LU factors under partial pivoting (George & Ng 1987), ordered by the
     /// minimum-degree heuristic COLAMD approximates without forming it.
     AmdAtA,
+    /// Nested dissection with separators that split G(AᵀA) (see `linsolve::nd`), AMD on
+    /// the small parts.
+    NestedDissection,
+    /// METIS nested dissection on the pattern of AᵀA (Karypis & Kumar 1998), obtained from
+    /// UMFPACK's symbolic analysis (system SuiteSparse, feature `umfpack`).
+    #[cfg(feature = "umfpack")]
+    Metis,
     /// A caller-supplied column permutation: `perm[k]` is the original column eliminated
     /// k-th. It is postordered on the column elimination tree (an equivalent reordering of
     /// the same elimination, done so supernodes are contiguous).
     Given(Vec<usize>),
+}
+
+/// The ordering [`FaerLu::new`] uses: METIS on AᵀA when built with the `umfpack` feature
+/// (SuiteSparse available), COLAMD otherwise.
+///
+/// Measured on the Stokes Q2/P1disc matrices L5–L7 (one thread, numeric factorisation with
+/// the symbolic analysis reused; figures in the `lu_orderings` example's output and the
+/// lead's report): METIS gives the least fill of L+U and the fastest numeric factorisation
+/// (L6 ≈ 0.65×, L7 ≈ 0.55× the COLAMD time), at the price of a slower symbolic analysis
+/// that a Newton loop pays once per mesh. Of the orderings available without SuiteSparse,
+/// COLAMD is best: AMD on A + Aᵀ more than doubles the fill (partial pivoting on the zero
+/// pressure block leaves the diagonal, so the symmetric structure AMD orders for is not the
+/// one the LU produces), AMD on AᵀA and this crate's level-structure nested dissection are
+/// 5–15% worse than COLAMD.
+pub fn default_ordering() -> Ordering {
+    #[cfg(feature = "umfpack")]
+    {
+        Ordering::Metis
+    }
+    #[cfg(not(feature = "umfpack"))]
+    {
+        Ordering::Colamd
+    }
 }
 
 impl Ordering {
@@ -79,6 +114,9 @@ impl Ordering {
             Ordering::Colamd => "colamd",
             Ordering::AmdSym => "amd(A+At)",
             Ordering::AmdAtA => "amd(AtA)",
+            Ordering::NestedDissection => "nd",
+            #[cfg(feature = "umfpack")]
+            Ordering::Metis => "metis(AtA)",
             Ordering::Given(_) => "given",
         }
     }
@@ -146,16 +184,10 @@ pub struct FaerLu {
 }
 
 impl FaerLu {
-    /// The default ordering ([`FaerLu::DEFAULT_ORDERING`]), one thread.
+    /// The default ordering ([`default_ordering`]), one thread.
     pub fn new() -> Self {
-        Self::with_ordering(Self::DEFAULT_ORDERING)
+        Self::with_ordering(default_ordering())
     }
-
-    /// The ordering `FaerLu::new` uses. AMD on A + Aᵀ: on the Q2/P1disc saddle-point
-    /// matrices it gives markedly less fill and a faster factorisation than COLAMD
-    /// (measurements in the module's benchmark `benches/lu.rs` and the `lu_orderings`
-    /// example).
-    pub const DEFAULT_ORDERING: Ordering = Ordering::AmdSym;
 
     pub fn with_ordering(ordering: Ordering) -> Self {
         Self {
@@ -327,6 +359,19 @@ impl FaerLu {
                     MemStack::new(&mut mem),
                 )
                 .map_err(|e| faer_err(e, n))?;
+            }
+            Ordering::NestedDissection => {
+                fwd = super::nd::nested_dissection(pat);
+                for (k, &j) in fwd.iter().enumerate() {
+                    inv[j] = k;
+                }
+            }
+            #[cfg(feature = "umfpack")]
+            Ordering::Metis => {
+                fwd = super::umfpack::metis_column_ordering(a)?;
+                for (k, &j) in fwd.iter().enumerate() {
+                    inv[j] = k;
+                }
             }
             Ordering::Given(p) => {
                 if p.len() != n {
@@ -880,6 +925,9 @@ pub(crate) mod tests {
             Ordering::Colamd,
             Ordering::AmdSym,
             Ordering::AmdAtA,
+            Ordering::NestedDissection,
+            #[cfg(feature = "umfpack")]
+            Ordering::Metis,
             Ordering::Given((0..n).rev().collect()),
         ]
     }

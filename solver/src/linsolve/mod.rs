@@ -4,6 +4,7 @@
 use crate::sparse::CscMatrix;
 
 pub mod faer_lu;
+pub mod nd;
 pub mod testmat;
 #[cfg(feature = "umfpack")]
 pub mod umfpack;

@@ -127,6 +127,12 @@ impl Umfpack {
         (s == 0).then_some((lnz as usize, unz as usize))
     }
 
+    /// Reciprocal condition estimate min|u_ii|/max|u_ii| of the last numeric factorisation
+    /// (`Info[UMFPACK_RCOND]`).
+    pub fn rcond(&self) -> f64 {
+        self.info[ss::UMFPACK_RCOND as usize]
+    }
+
     /// Strategy and ordering UMFPACK used in the last symbolic analysis, as text.
     pub fn strategy_used(&self) -> String {
         let s = match self.info[ss::UMFPACK_STRATEGY_USED as usize] as i64 {
@@ -330,6 +336,40 @@ impl LinearSolver for Umfpack {
     fn timings(&self) -> SolverTimings {
         self.timings
     }
+}
+
+/// The column ordering UMFPACK's symbolic analysis computes with METIS on the pattern of
+/// AᵀA (unsymmetric strategy, `UMFPACK_ORDERING_METIS`: CHOLMOD's METIS interface, Karypis &
+/// Kumar 1998), for use by another LU. Runs `umfpack_dl_symbolic` only.
+pub fn metis_column_ordering(a: &CscMatrix) -> Result<Vec<usize>, LinearSolverError> {
+    let mut u = Umfpack::new();
+    u.control[ss::UMFPACK_STRATEGY as usize] = ss::UMFPACK_STRATEGY_UNSYMMETRIC as f64;
+    u.control[ss::UMFPACK_ORDERING as usize] = ss::UMFPACK_ORDERING_METIS as f64;
+    let n = a.n();
+    u.ap = a.pattern.col_ptr().iter().map(|&v| v as i64).collect();
+    u.ai = a.pattern.row_idx().iter().map(|&v| v as i64).collect();
+    // SAFETY: as in `factor`; values are not needed for the unsymmetric strategy's
+    // ordering, so Ax may be NULL (umfpack_symbolic.h).
+    let s = unsafe {
+        ss::umfpack_dl_symbolic(
+            n as i64,
+            n as i64,
+            u.ap.as_ptr(),
+            u.ai.as_ptr(),
+            std::ptr::null(),
+            &mut u.symbolic,
+            u.control.as_ptr(),
+            u.info.as_mut_ptr(),
+        )
+    };
+    if s != 0 {
+        return Err(status_err("umfpack_dl_symbolic (METIS ordering)", s, n));
+    }
+    u.column_permutation()
+        .ok_or_else(|| LinearSolverError::Backend {
+            solver: NAME,
+            detail: "umfpack_dl_get_symbolic failed".into(),
+        })
 }
 
 /// Which BLAS UMFPACK's kernels run on, for the timing reports: for OpenBLAS its core name
