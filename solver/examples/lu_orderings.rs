@@ -3,7 +3,12 @@
 //! line / found in /work/matrices). One thread, like the benchmarks.
 //!
 //! `cargo run --release --example lu_orderings [--features umfpack] -- [--cells 32,64]
-//!  [--ns] [--fill] [file.mtx ...]`
+//!  [--ns] [--dirichlet-diag] [--fill] [--orderings colamd,amd,amdata,nd,natural,metis,
+//!  umfcolamd,umfmetis,umfmetissym] [file.mtx ...]`
+//!
+//! `--fill` counts the factor entries (slow: it formats every entry, see
+//! `FaerLu::factor_entries`); `umf*` orderings are UMFPACK's column permutations handed to
+//! faer; `RELAX="4,1.0;16,0.8;48,0.1;max,0.05"` sets faer's supernode amalgamation.
 
 use std::time::Instant;
 

@@ -463,7 +463,7 @@ impl FaerLu {
             .force_supernodal
             .unwrap_or(n > 0 && flops / entries > SUPERNODAL_FLOPS_PER_ENTRY);
         let kind = if supernodal {
-            let et = unsafe_free_etree(parent);
+            let et = etree_ref(parent);
             let sym = supernodal::factorize_supernodal_symbolic_lu::<usize>(
                 a_sym,
                 Some(perm),
@@ -694,7 +694,7 @@ impl LinearSolver for FaerLu {
 }
 
 /// The elimination tree reference faer's supernodal symbolic routine wants.
-fn unsafe_free_etree(parent: &[isize]) -> EliminationTreeRef<'_, usize> {
+fn etree_ref(parent: &[isize]) -> EliminationTreeRef<'_, usize> {
     // SAFETY: `parent` is the output of `qr::col_etree` (the column elimination tree that
     // faer's own `factorize_symbolic_lu` passes here), not a hand-made array.
     unsafe { EliminationTreeRef::from_inner(parent) }
