@@ -175,7 +175,13 @@ impl Assembler {
     }
 
     /// R(x) for a kernel that also reads a previous state `old` (a θ-step).
-    pub fn residual_with_old(&self, kernel: &dyn CellKernel, x: &[f64], old: &[f64], r: &mut [f64]) {
+    pub fn residual_with_old(
+        &self,
+        kernel: &dyn CellKernel,
+        x: &[f64],
+        old: &[f64],
+        r: &mut [f64],
+    ) {
         self.residual_unconstrained(kernel, x, old, r);
         for (i, &c) in self.constrained.iter().enumerate() {
             if c {
@@ -187,7 +193,13 @@ impl Assembler {
     /// R(x) with the rows of constrained dofs kept: tested with a discrete function that is
     /// one on a boundary part, it gives the force on that part (the volume formulation of
     /// drag and lift, Babuška & Miller 1984; John 2004 for the DFG benchmark).
-    pub fn residual_unconstrained(&self, kernel: &dyn CellKernel, x: &[f64], old: &[f64], r: &mut [f64]) {
+    pub fn residual_unconstrained(
+        &self,
+        kernel: &dyn CellKernel,
+        x: &[f64],
+        old: &[f64],
+        r: &mut [f64],
+    ) {
         let nloc = self.dofs.local_len();
         assert_eq!(kernel.local_len(), nloc);
         r.iter_mut().for_each(|v| *v = 0.0);
@@ -246,7 +258,12 @@ impl Assembler {
             self.gather(c, old, &mut old_loc);
             r_loc.iter_mut().for_each(|v| *v = 0.0);
             j_loc.iter_mut().for_each(|v| *v = 0.0);
-            kernel.evaluate(&self.context(c, &old_loc), &x_loc, &mut r_loc, Some(&mut j_loc));
+            kernel.evaluate(
+                &self.context(c, &old_loc),
+                &x_loc,
+                &mut r_loc,
+                Some(&mut j_loc),
+            );
             let sc = &self.scatter[c * nloc * nloc..(c + 1) * nloc * nloc];
             for (i, &gi) in ld.iter().enumerate() {
                 if self.constrained[gi] {

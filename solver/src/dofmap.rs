@@ -156,7 +156,11 @@ impl DofMap {
     /// cell's dofs, for static condensation (`linsolve::condensation`).
     pub fn cell_blocks(&self) -> crate::linsolve::condensation::CellBlocks {
         use crate::element::Q2_CENTRE;
-        let q2_fields: Vec<&Field> = self.fields.iter().filter(|f| f.kind == FieldKind::Q2).collect();
+        let q2_fields: Vec<&Field> = self
+            .fields
+            .iter()
+            .filter(|f| f.kind == FieldKind::Q2)
+            .collect();
         let ni = q2_fields.len();
         let ne = self.local_len - ni;
         let mut interior = Vec::with_capacity(self.n_cells * ni);

@@ -148,7 +148,8 @@ impl<'a> SteadyFlow<'a> {
         }
         constrained.sort_unstable();
         constrained.dedup();
-        let mut assembler = Assembler::new(mesh, dofs, QuadratureRule::gauss_square(self.quadrature));
+        let mut assembler =
+            Assembler::new(mesh, dofs, QuadratureRule::gauss_square(self.quadrature));
         assembler.set_constrained(&constrained);
         Ok((
             FlowDiscretisation {
@@ -163,7 +164,11 @@ impl<'a> SteadyFlow<'a> {
 
     /// Solves the steady problem on `mesh` by Newton from the state that is zero but for the
     /// Dirichlet values.
-    pub fn solve(&self, mesh: &QuadMesh, solver: &mut dyn LinearSolver) -> Result<FlowSolution, FlowError> {
+    pub fn solve(
+        &self,
+        mesh: &QuadMesh,
+        solver: &mut dyn LinearSolver,
+    ) -> Result<FlowSolution, FlowError> {
         let (disc, mut x) = self.discretise(mesh)?;
         let newton = self.solve_on(&disc, &mut x, solver)?;
         Ok(FlowSolution { disc, x, newton })

@@ -12,7 +12,9 @@ use crate::mesh::{BoundaryPart, Curve, MeshError, QuadMesh};
 /// spacing 0.25, y-lines 0, 0.1, 0.2, 0.3, 0.41). 56 coarse cells.
 pub fn dfg_channel() -> Result<QuadMesh, MeshError> {
     let (cx, cy, r) = (0.2, 0.2, 0.05);
-    let xs = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2, 1.45, 1.7, 1.95, 2.2];
+    let xs = [
+        0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2, 1.45, 1.7, 1.95, 2.2,
+    ];
     let ys = [0.0, 0.1, 0.2, 0.3, 0.41];
     let (nx, ny) = (xs.len(), ys.len());
     let mut vertices = Vec::new();
@@ -30,7 +32,12 @@ pub fn dfg_channel() -> Result<QuadMesh, MeshError> {
             if (1..3).contains(&i) && (1..3).contains(&j) {
                 continue;
             }
-            cells.push([grid(i, j), grid(i + 1, j), grid(i + 1, j + 1), grid(i, j + 1)]);
+            cells.push([
+                grid(i, j),
+                grid(i + 1, j),
+                grid(i + 1, j + 1),
+                grid(i, j + 1),
+            ]);
         }
     }
     // ring: box points at angles 0, 45, …, 315 degrees, and the circle points at the same angles
@@ -54,12 +61,24 @@ pub fn dfg_channel() -> Result<QuadMesh, MeshError> {
         cells.push([circle(k), box_pts[k], box_pts[(k + 1) % 8], circle(k + 1)]);
     }
     let parts = vec![
-        BoundaryPart { name: "inflow".into(), curve: Curve::Straight },
-        BoundaryPart { name: "outflow".into(), curve: Curve::Straight },
-        BoundaryPart { name: "wall".into(), curve: Curve::Straight },
+        BoundaryPart {
+            name: "inflow".into(),
+            curve: Curve::Straight,
+        },
+        BoundaryPart {
+            name: "outflow".into(),
+            curve: Curve::Straight,
+        },
+        BoundaryPart {
+            name: "wall".into(),
+            curve: Curve::Straight,
+        },
         BoundaryPart {
             name: "cylinder".into(),
-            curve: Curve::Circle { centre: [cx, cy], radius: r },
+            curve: Curve::Circle {
+                centre: [cx, cy],
+                radius: r,
+            },
         },
     ];
     let mut bnd = Vec::new();
@@ -118,7 +137,11 @@ mod tests {
         let mut last = f64::INFINITY;
         for level in 0..5 {
             let m = coarse.refined(level);
-            let area: f64 = m.cells.iter().map(|c| signed_area(&c.map(|v| m.vertices[v]))).sum();
+            let area: f64 = m
+                .cells
+                .iter()
+                .map(|c| signed_area(&c.map(|v| m.vertices[v])))
+                .sum();
             let err = (area - exact).abs();
             assert!(err < last / 3.0 || level == 0, "level {level}: {err}");
             last = err;

@@ -45,7 +45,11 @@ pub struct PointGeometry {
 
 /// Maps one reference point: physical point, |det J| and physical Q2 gradients.
 #[inline]
-pub fn map_point(nodes: &[[f64; 2]; 9], values: &[f64; 9], ref_grad: &[[f64; 2]; 9]) -> ([f64; 2], f64, [[f64; 2]; 9]) {
+pub fn map_point(
+    nodes: &[[f64; 2]; 9],
+    values: &[f64; 9],
+    ref_grad: &[[f64; 2]; 9],
+) -> ([f64; 2], f64, [[f64; 2]; 9]) {
     let mut x = [0.0; 2];
     // jac[i][j] = ∂x_i/∂ŝ_j
     let mut jac = [[0.0; 2]; 2];

@@ -67,7 +67,12 @@ pub struct NavierStokes<'f> {
 
 impl<'f> NavierStokes<'f> {
     /// The steady operator.
-    pub fn steady(nu: f64, convection: bool, viscous: ViscousForm, forcing: Option<&'f Forcing<'f>>) -> Self {
+    pub fn steady(
+        nu: f64,
+        convection: bool,
+        viscous: ViscousForm,
+        forcing: Option<&'f Forcing<'f>>,
+    ) -> Self {
         Self {
             nu,
             convection,
@@ -106,7 +111,10 @@ impl NavierStokes<'_> {
     fn flux_and_convection(&self, u: [f64; 2], gu: [[f64; 2]; 2]) -> ([[f64; 2]; 2], [f64; 2]) {
         let nu = self.nu;
         let flux = match self.viscous {
-            ViscousForm::Gradient => [[nu * gu[0][0], nu * gu[0][1]], [nu * gu[1][0], nu * gu[1][1]]],
+            ViscousForm::Gradient => [
+                [nu * gu[0][0], nu * gu[0][1]],
+                [nu * gu[1][0], nu * gu[1][1]],
+            ],
             ViscousForm::Symmetric => [
                 [2.0 * nu * gu[0][0], nu * (gu[0][1] + gu[1][0])],
                 [nu * (gu[1][0] + gu[0][1]), 2.0 * nu * gu[1][1]],
@@ -135,7 +143,10 @@ impl CellKernel for NavierStokes<'_> {
         let nu = self.nu;
         let theta = self.theta;
         let unsteady = self.is_unsteady();
-        debug_assert!(!unsteady || ctx.old.len() >= 18, "a θ-step needs the old state");
+        debug_assert!(
+            !unsteady || ctx.old.len() >= 18,
+            "a θ-step needs the old state"
+        );
         for (q, pg) in ctx.points.iter().enumerate() {
             let phi = &ctx.q2_values[q];
             let g = &pg.grad;
@@ -165,7 +176,9 @@ impl CellKernel for NavierStokes<'_> {
             }
             for a in 0..9 {
                 for i in 0..2 {
-                    r[9 * i + a] += w * (flx[i][0] * g[a][0] + flx[i][1] * g[a][1] + src[i] * phi[a] - p * g[a][i]);
+                    r[9 * i + a] += w
+                        * (flx[i][0] * g[a][0] + flx[i][1] * g[a][1] + src[i] * phi[a]
+                            - p * g[a][i]);
                 }
             }
             for k in 0..3 {
@@ -240,42 +253,50 @@ mod tests {
         let geo = CellGeometry::new(&mesh, QuadratureRule::gauss_square(3));
         let f = |p: [f64; 2]| [p[0].sin(), p[1] * p[0]];
         for viscous in [ViscousForm::Gradient, ViscousForm::Symmetric] {
-            let old: Vec<f64> = (0..NS_LOCAL).map(|i| ((i * 5 % 7) as f64 - 3.0) * 0.11).collect();
+            let old: Vec<f64> = (0..NS_LOCAL)
+                .map(|i| ((i * 5 % 7) as f64 - 3.0) * 0.11)
+                .collect();
             for (theta, mass) in [(1.0, 0.0), (0.5, 7.0)] {
-            let k = NavierStokes {
-                theta,
-                mass,
-                forcing_old: Some(&f),
-                ..NavierStokes::steady(0.3, true, viscous, Some(&f))
-            };
-            let c = 5;
-            let ctx = CellContext {
-                cell: c,
-                points: geo.cell(c),
-                q2_values: &geo.tables.values,
-                centre: geo.centres[c],
-                old: &old,
-            };
-            let x: Vec<f64> = (0..NS_LOCAL).map(|i| ((i * 7 % 11) as f64 - 5.0) * 0.13).collect();
-            let mut r = vec![0.0; NS_LOCAL];
-            let mut jac = vec![0.0; NS_LOCAL * NS_LOCAL];
-            k.evaluate(&ctx, &x, &mut r, Some(&mut jac));
-            let eps = 1e-6;
-            let mut max_err: f64 = 0.0;
-            let scale = jac.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            for j in 0..NS_LOCAL {
-                let (mut xp, mut xm) = (x.clone(), x.clone());
-                xp[j] += eps;
-                xm[j] -= eps;
-                let (mut rp, mut rm) = (vec![0.0; NS_LOCAL], vec![0.0; NS_LOCAL]);
-                k.evaluate(&ctx, &xp, &mut rp, None);
-                k.evaluate(&ctx, &xm, &mut rm, None);
-                for i in 0..NS_LOCAL {
-                    let fd = (rp[i] - rm[i]) / (2.0 * eps);
-                    max_err = max_err.max((fd - jac[i * NS_LOCAL + j]).abs());
+                let k = NavierStokes {
+                    theta,
+                    mass,
+                    forcing_old: Some(&f),
+                    ..NavierStokes::steady(0.3, true, viscous, Some(&f))
+                };
+                let c = 5;
+                let ctx = CellContext {
+                    cell: c,
+                    points: geo.cell(c),
+                    q2_values: &geo.tables.values,
+                    centre: geo.centres[c],
+                    old: &old,
+                };
+                let x: Vec<f64> = (0..NS_LOCAL)
+                    .map(|i| ((i * 7 % 11) as f64 - 5.0) * 0.13)
+                    .collect();
+                let mut r = vec![0.0; NS_LOCAL];
+                let mut jac = vec![0.0; NS_LOCAL * NS_LOCAL];
+                k.evaluate(&ctx, &x, &mut r, Some(&mut jac));
+                let eps = 1e-6;
+                let mut max_err: f64 = 0.0;
+                let scale = jac.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for j in 0..NS_LOCAL {
+                    let (mut xp, mut xm) = (x.clone(), x.clone());
+                    xp[j] += eps;
+                    xm[j] -= eps;
+                    let (mut rp, mut rm) = (vec![0.0; NS_LOCAL], vec![0.0; NS_LOCAL]);
+                    k.evaluate(&ctx, &xp, &mut rp, None);
+                    k.evaluate(&ctx, &xm, &mut rm, None);
+                    for i in 0..NS_LOCAL {
+                        let fd = (rp[i] - rm[i]) / (2.0 * eps);
+                        max_err = max_err.max((fd - jac[i * NS_LOCAL + j]).abs());
+                    }
                 }
-            }
-            assert!(max_err / scale < 1e-8, "{viscous:?} θ={theta}: relative FD mismatch {}", max_err / scale);
+                assert!(
+                    max_err / scale < 1e-8,
+                    "{viscous:?} θ={theta}: relative FD mismatch {}",
+                    max_err / scale
+                );
             }
         }
     }

@@ -72,7 +72,10 @@ pub enum NewtonError {
         report: NewtonReport,
     },
     #[error("Newton residual is not finite at iteration {iteration} (NaN or Inf in the state)")]
-    NotFinite { iteration: usize, report: NewtonReport },
+    NotFinite {
+        iteration: usize,
+        report: NewtonReport,
+    },
     #[error("linear solve failed in Newton iteration {iteration}: {source}")]
     Linear {
         iteration: usize,
@@ -128,16 +131,20 @@ pub fn solve(
         }
         k += 1;
         let t = Instant::now();
-        solver
-            .factor(&jac)
-            .map_err(|source| NewtonError::Linear { iteration: k, source })?;
+        solver.factor(&jac).map_err(|source| NewtonError::Linear {
+            iteration: k,
+            source,
+        })?;
         report.factor_s += t.elapsed().as_secs_f64();
         let t = Instant::now();
         // δ = −J⁻¹ R
         let mut delta: Vec<f64> = r.iter().map(|v| -v).collect();
         solver
             .solve_in_place(&mut delta)
-            .map_err(|source| NewtonError::Linear { iteration: k, source })?;
+            .map_err(|source| NewtonError::Linear {
+                iteration: k,
+                source,
+            })?;
         report.solve_s += t.elapsed().as_secs_f64();
 
         // backtracking: α = 1, ½, ¼, … until ‖R(x + αδ)‖ < (1 − 10⁻⁴ α) ‖R(x)‖

@@ -35,7 +35,10 @@ pub fn locate_in_cell(mesh: &QuadMesh, c: usize, p: [f64; 2]) -> Option<[f64; 2]
         }
         let det = jac[0][0] * jac[1][1] - jac[0][1] * jac[1][0];
         let (rx, ry) = (p[0] - x[0], p[1] - x[1]);
-        let ds = [(jac[1][1] * rx - jac[0][1] * ry) / det, (-jac[1][0] * rx + jac[0][0] * ry) / det];
+        let ds = [
+            (jac[1][1] * rx - jac[0][1] * ry) / det,
+            (-jac[1][0] * rx + jac[0][0] * ry) / det,
+        ];
         s = [s[0] + ds[0], s[1] + ds[1]];
         if ds[0].abs() + ds[1].abs() < 1e-13 {
             break;
@@ -50,11 +53,15 @@ pub fn evaluate(mesh: &QuadMesh, dofs: &DofMap, x: &[f64], name: &str, p: [f64; 
     let field = dofs.field(name)?;
     let (mut sum, mut count) = (0.0, 0);
     for c in 0..mesh.n_cells() {
-        let Some(s) = locate_in_cell(mesh, c, p) else { continue };
+        let Some(s) = locate_in_cell(mesh, c, p) else {
+            continue;
+        };
         let v: f64 = match field.kind {
             FieldKind::Q2 => {
                 let phi = q2::values(s);
-                (0..9).map(|a| phi[a] * x[field.offset + dofs.cell_q2_nodes[c][a]]).sum()
+                (0..9)
+                    .map(|a| phi[a] * x[field.offset + dofs.cell_q2_nodes[c][a]])
+                    .sum()
             }
             FieldKind::P1Disc => {
                 let psi = p1_disc::values(p, mesh.cell_geometry(c)[8]);

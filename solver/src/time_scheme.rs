@@ -81,7 +81,11 @@ mod tests {
     #[test]
     fn amplification_factors_have_the_formal_order() {
         let lambda = -1.3;
-        for s in [TimeScheme::BackwardEuler, TimeScheme::CrankNicolson, TimeScheme::FractionalStep] {
+        for s in [
+            TimeScheme::BackwardEuler,
+            TimeScheme::CrankNicolson,
+            TimeScheme::FractionalStep,
+        ] {
             let err = |k: f64| {
                 let mut y = 1.0;
                 for (ki, th) in s.substeps(k) {

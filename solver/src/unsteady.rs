@@ -130,7 +130,8 @@ impl<'a> UnsteadyFlow<'a> {
         if all_dirichlet {
             constrained.push(dofs.fields[2].offset);
         }
-        let mut assembler = Assembler::new(mesh, dofs, QuadratureRule::gauss_square(self.quadrature));
+        let mut assembler =
+            Assembler::new(mesh, dofs, QuadratureRule::gauss_square(self.quadrature));
         assembler.set_constrained(&constrained);
         let mut state = UnsteadyState {
             assembler,

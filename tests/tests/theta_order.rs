@@ -13,7 +13,11 @@ fn theta_schemes_reach_their_orders() {
         ..ThetaOrderConfig::default()
     };
     let r = run(&cfg).expect("suite runs");
-    for s in [TimeScheme::BackwardEuler, TimeScheme::CrankNicolson, TimeScheme::FractionalStep] {
+    for s in [
+        TimeScheme::BackwardEuler,
+        TimeScheme::CrankNicolson,
+        TimeScheme::FractionalStep,
+    ] {
         let order = r.summary[&format!("order_{}", s.name())].as_f64().unwrap();
         assert!(
             order >= s.order() - 0.1 && order <= s.order() + 0.5,

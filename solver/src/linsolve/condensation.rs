@@ -179,7 +179,11 @@ impl LinearSolver for StaticCondensation {
             self.reduced = Some(CscMatrix::zeros(plan.reduced.clone()));
             self.plan = Some(plan);
         }
-        let plan_s = if fresh { t.elapsed().as_secs_f64() } else { 0.0 };
+        let plan_s = if fresh {
+            t.elapsed().as_secs_f64()
+        } else {
+            0.0
+        };
         let t = Instant::now();
         let plan = self.plan.as_ref().unwrap();
         let red = self.reduced.as_mut().unwrap();
@@ -193,10 +197,12 @@ impl LinearSolver for StaticCondensation {
         self.w.resize(nc * ne * ni, 0.0);
         for c in 0..nc {
             let acc = DMatrix::from_fn(ni, ni, |i, j| a.values[plan.cc[c * ni * ni + i * ni + j]]);
-            let inv = acc.try_inverse().ok_or_else(|| LinearSolverError::Singular {
-                solver: "condensation",
-                detail: format!("interior block of cell {c} is singular"),
-            })?;
+            let inv = acc
+                .try_inverse()
+                .ok_or_else(|| LinearSolverError::Singular {
+                    solver: "condensation",
+                    detail: format!("interior block of cell {c} is singular"),
+                })?;
             for i in 0..ni {
                 for j in 0..ni {
                     self.cc_inv[c * ni * ni + i * ni + j] = inv[(i, j)];
@@ -341,7 +347,12 @@ mod tests {
             sc.factor(&jac).unwrap();
             let mut x_sc = r.clone();
             sc.solve_in_place(&mut x_sc).unwrap();
-            let diff: f64 = x_sc.iter().zip(&x_direct).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+            let diff: f64 = x_sc
+                .iter()
+                .zip(&x_direct)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                .sqrt();
             let norm: f64 = x_direct.iter().map(|a| a * a).sum::<f64>().sqrt();
             assert!(diff / norm < 1e-11, "relative difference {}", diff / norm);
         }

@@ -97,14 +97,9 @@ pub enum Ordering {
 /// one the LU produces), AMD on AᵀA and this crate's level-structure nested dissection are
 /// 5–15% worse than COLAMD.
 pub fn default_ordering() -> Ordering {
-    #[cfg(feature = "umfpack")]
-    {
-        Ordering::Metis
-    }
-    #[cfg(not(feature = "umfpack"))]
-    {
-        Ordering::Colamd
-    }
+    // The same in every build, so that "faer" means one thing in every report; the faster
+    // METIS ordering (feature `umfpack`) is the solver name `faer-metis`.
+    Ordering::Colamd
 }
 
 impl Ordering {

@@ -58,6 +58,7 @@ pub trait LinearSolver: Send {
 pub fn available_solvers() -> Vec<&'static str> {
     let mut v = vec!["faer"];
     if cfg!(feature = "umfpack") {
+        v.push("faer-metis");
         v.push("umfpack");
     }
     v
@@ -71,6 +72,10 @@ pub fn default_solver() -> Box<dyn LinearSolver> {
 pub fn solver_by_name(name: &str) -> Result<Box<dyn LinearSolver>, LinearSolverError> {
     match name {
         "faer" => Ok(Box::new(faer_lu::FaerLu::new())),
+        #[cfg(feature = "umfpack")]
+        "faer-metis" => Ok(Box::new(faer_lu::FaerLu::with_ordering(
+            faer_lu::Ordering::Metis,
+        ))),
         #[cfg(feature = "umfpack")]
         "umfpack" => Ok(Box::new(umfpack::Umfpack::new())),
         _ => Err(LinearSolverError::Unknown(
