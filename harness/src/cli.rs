@@ -126,11 +126,21 @@ pub fn report(opts: &ReportArgs) -> CliResult {
                 last: opts.max_level,
             },
         ),
+        // UMFPACK (default control) loses accuracy on the level-7 Jacobian (rcond ~1e-20,
+        // residual ~1e-2 where faer's is ~1e-13): the cross-check stops at level 6.
         (
             "lu-crosscheck",
             Levels {
                 first: 3.min(opts.max_level),
-                last: opts.max_level,
+                last: opts.max_level.min(6),
+            },
+        ),
+        ("theta-order", Levels { first: 2, last: 2 }),
+        (
+            "dfg-2d1",
+            Levels {
+                first: 1,
+                last: opts.max_level.min(4),
             },
         ),
     ];

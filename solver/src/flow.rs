@@ -108,41 +108,20 @@ impl<'a> SteadyFlow<'a> {
         let t = Instant::now();
         let dofs = DofMap::new(mesh, &flow_fields());
         let mut x = vec![0.0; dofs.n_dofs];
-        let mut constrained = Vec::new();
-        let (u1, u2) = (dofs.fields[0].offset, dofs.fields[1].offset);
-        let mut all_dirichlet = true;
-        for (part_index, part) in mesh.boundary_parts.iter().enumerate() {
-            let bc = self
-                .boundary
-                .iter()
-                .find(|(n, _)| *n == part.name)
-                .ok_or_else(|| FlowError::MissingBoundary(part.name.clone()))?;
-            match &bc.1 {
-                VelocityBc::Dirichlet(g) => {
-                    for node in dofs.boundary_q2_nodes(mesh, part_index) {
-                        let v = g(dofs.q2_coords[node]);
-                        x[u1 + node] = v[0];
-                        x[u2 + node] = v[1];
-                        constrained.push(u1 + node);
-                        constrained.push(u2 + node);
-                    }
-                }
-                VelocityBc::DoNothing => all_dirichlet = false,
+        let names: Vec<&str> = self.boundary.iter().map(|(n, _)| *n).collect();
+        let dirichlet: Vec<bool> = self
+            .boundary
+            .iter()
+            .map(|(_, bc)| matches!(bc, VelocityBc::Dirichlet(_)))
+            .collect();
+        let vc = velocity_constraints(mesh, &dofs, &names, &dirichlet)?;
+        for c in &vc.dofs {
+            if let VelocityBc::Dirichlet(g) = &self.boundary[c.bc].1 {
+                x[c.dof] = g(dofs.q2_coords[c.node])[c.component];
             }
         }
-        for (name, _) in &self.boundary {
-            if mesh.boundary_part(name).is_none() {
-                return Err(FlowError::UnknownBoundary {
-                    name: name.to_string(),
-                    available: mesh
-                        .boundary_parts
-                        .iter()
-                        .map(|p| p.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                });
-            }
-        }
+        let all_dirichlet = vc.all_dirichlet;
+        let mut constrained: Vec<usize> = vc.dofs.iter().map(|c| c.dof).collect();
         if all_dirichlet {
             constrained.push(dofs.fields[2].offset);
         }
@@ -193,6 +172,73 @@ impl<'a> SteadyFlow<'a> {
         }
         Ok(report)
     }
+}
+
+/// A velocity dof fixed by a Dirichlet condition: which condition (index into the problem's
+/// list), which component, at which Q2 node.
+#[derive(Debug, Clone, Copy)]
+pub struct ConstrainedDof {
+    pub dof: usize,
+    pub bc: usize,
+    pub component: usize,
+    pub node: usize,
+}
+
+/// The Dirichlet velocity dofs of a flow problem, shared by the steady and the unsteady one.
+pub struct VelocityConstraints {
+    pub dofs: Vec<ConstrainedDof>,
+    /// Every boundary part is Dirichlet: the pressure is determined up to a constant only.
+    pub all_dirichlet: bool,
+}
+
+/// Checks that the conditions `names` cover exactly the mesh's boundary parts, and lists the
+/// dofs of the parts whose condition is Dirichlet (`is_dirichlet[k]` for `names[k]`).
+pub fn velocity_constraints(
+    mesh: &QuadMesh,
+    dofs: &DofMap,
+    names: &[&str],
+    is_dirichlet: &[bool],
+) -> Result<VelocityConstraints, FlowError> {
+    for name in names {
+        if mesh.boundary_part(name).is_none() {
+            return Err(FlowError::UnknownBoundary {
+                name: name.to_string(),
+                available: mesh
+                    .boundary_parts
+                    .iter()
+                    .map(|p| p.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            });
+        }
+    }
+    let (u1, u2) = (dofs.fields[0].offset, dofs.fields[1].offset);
+    let mut out = Vec::new();
+    let mut all_dirichlet = true;
+    for (part_index, part) in mesh.boundary_parts.iter().enumerate() {
+        let bc = names
+            .iter()
+            .position(|n| *n == part.name)
+            .ok_or_else(|| FlowError::MissingBoundary(part.name.clone()))?;
+        if !is_dirichlet[bc] {
+            all_dirichlet = false;
+            continue;
+        }
+        for node in dofs.boundary_q2_nodes(mesh, part_index) {
+            for (component, offset) in [u1, u2].into_iter().enumerate() {
+                out.push(ConstrainedDof {
+                    dof: offset + node,
+                    bc,
+                    component,
+                    node,
+                });
+            }
+        }
+    }
+    Ok(VelocityConstraints {
+        dofs: out,
+        all_dirichlet,
+    })
 }
 
 /// Subtracts the mean of p_h: the constant dof of each cell carries the shift (the P1disc

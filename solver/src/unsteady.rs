@@ -6,7 +6,9 @@
 
 use crate::assembly::{Assembler, CellKernel};
 use crate::dofmap::DofMap;
-use crate::flow::{flow_fields, shift_pressure_to_zero_mean, FlowError};
+use crate::flow::{
+    flow_fields, shift_pressure_to_zero_mean, velocity_constraints, ConstrainedDof, FlowError,
+};
 use crate::linsolve::LinearSolver;
 use crate::mesh::QuadMesh;
 use crate::navier_stokes::{NavierStokes, ViscousForm};
@@ -38,8 +40,8 @@ pub struct UnsteadyFlow<'a> {
 /// A flow problem on one mesh, ready to step.
 pub struct UnsteadyState {
     pub assembler: Assembler,
-    /// (dof, boundary part) of each Dirichlet-constrained velocity dof, and its component.
-    dirichlet: Vec<(usize, usize, usize)>,
+    /// The Dirichlet-constrained velocity dofs and their conditions.
+    dirichlet: Vec<ConstrainedDof>,
     pub pinned_pressure: bool,
     pub x: Vec<f64>,
     pub t: f64,
@@ -95,38 +97,15 @@ impl<'a> UnsteadyFlow<'a> {
             x[u1 + node] = v[0];
             x[u2 + node] = v[1];
         }
-        for (name, _) in &self.boundary {
-            if mesh.boundary_part(name).is_none() {
-                return Err(FlowError::UnknownBoundary {
-                    name: name.to_string(),
-                    available: mesh
-                        .boundary_parts
-                        .iter()
-                        .map(|p| p.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                });
-            }
-        }
-        let mut dirichlet = Vec::new();
-        let mut all_dirichlet = true;
-        for (part_index, part) in mesh.boundary_parts.iter().enumerate() {
-            let bc = self
-                .boundary
-                .iter()
-                .position(|(n, _)| *n == part.name)
-                .ok_or_else(|| FlowError::MissingBoundary(part.name.clone()))?;
-            match self.boundary[bc].1 {
-                UnsteadyBc::Dirichlet(_) => {
-                    for node in dofs.boundary_q2_nodes(mesh, part_index) {
-                        dirichlet.push((u1 + node, bc, 0));
-                        dirichlet.push((u2 + node, bc, 1));
-                    }
-                }
-                UnsteadyBc::DoNothing => all_dirichlet = false,
-            }
-        }
-        let mut constrained: Vec<usize> = dirichlet.iter().map(|d| d.0).collect();
+        let names: Vec<&str> = self.boundary.iter().map(|(n, _)| *n).collect();
+        let is_dirichlet: Vec<bool> = self
+            .boundary
+            .iter()
+            .map(|(_, bc)| matches!(bc, UnsteadyBc::Dirichlet(_)))
+            .collect();
+        let vc = velocity_constraints(mesh, &dofs, &names, &is_dirichlet)?;
+        let (dirichlet, all_dirichlet) = (vc.dofs, vc.all_dirichlet);
+        let mut constrained: Vec<usize> = dirichlet.iter().map(|d| d.dof).collect();
         if all_dirichlet {
             constrained.push(dofs.fields[2].offset);
         }
@@ -150,12 +129,9 @@ impl<'a> UnsteadyFlow<'a> {
     }
 
     fn apply_dirichlet(&self, state: &mut UnsteadyState, t: f64) {
-        let u1 = state.assembler.dofs.fields[0].offset;
-        let u2 = state.assembler.dofs.fields[1].offset;
-        for &(dof, bc, comp) in &state.dirichlet {
-            if let UnsteadyBc::Dirichlet(g) = self.boundary[bc].1 {
-                let node = if comp == 0 { dof - u1 } else { dof - u2 };
-                state.x[dof] = g(state.assembler.dofs.q2_coords[node], t)[comp];
+        for c in &state.dirichlet {
+            if let UnsteadyBc::Dirichlet(g) = self.boundary[c.bc].1 {
+                state.x[c.dof] = g(state.assembler.dofs.q2_coords[c.node], t)[c.component];
             }
         }
     }

@@ -160,15 +160,9 @@ pub fn run(levels: Levels, solver: &str, verbose: bool) -> Result<SuiteResult, H
                 .summary
                 .insert(format!("{k}_finest"), last[k].clone());
         }
-        result
-            .summary
-            .insert("err_cd_target".into(), json!(1e-4));
-        result
-            .summary
-            .insert("err_cl_target".into(), json!(1e-3));
-        result
-            .summary
-            .insert("err_dp_target".into(), json!(1e-4));
+        result.summary.insert("err_cd_target".into(), json!(1e-4));
+        result.summary.insert("err_cl_target".into(), json!(1e-3));
+        result.summary.insert("err_dp_target".into(), json!(1e-4));
     }
     if let Some((level, wall)) = best {
         result
