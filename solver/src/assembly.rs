@@ -200,11 +200,29 @@ impl Assembler {
         old: &[f64],
         r: &mut [f64],
     ) {
+        r.iter_mut().for_each(|v| *v = 0.0);
+        self.cell_loop(kernel, x, old, false, |_, ld, r_loc, _| {
+            for (k, &g) in ld.iter().enumerate() {
+                r[g] += r_loc[k];
+            }
+        });
+    }
+
+    /// Gathers x (and `old`) for every cell, evaluates the kernel, and hands the local
+    /// residual (and Jacobian, when `want_jacobian`) to `sink` with the cell's global dofs.
+    fn cell_loop(
+        &self,
+        kernel: &dyn CellKernel,
+        x: &[f64],
+        old: &[f64],
+        want_jacobian: bool,
+        mut sink: impl FnMut(usize, &[usize], &[f64], &[f64]),
+    ) {
         let nloc = self.dofs.local_len();
         assert_eq!(kernel.local_len(), nloc);
-        r.iter_mut().for_each(|v| *v = 0.0);
         let mut x_loc = vec![0.0; nloc];
         let mut r_loc = vec![0.0; nloc];
+        let mut j_loc = vec![0.0; if want_jacobian { nloc * nloc } else { 0 }];
         let mut old_loc = Vec::with_capacity(nloc);
         for c in 0..self.dofs.n_cells {
             let ld = self.cell_dofs(c);
@@ -213,10 +231,10 @@ impl Assembler {
             }
             self.gather(c, old, &mut old_loc);
             r_loc.iter_mut().for_each(|v| *v = 0.0);
-            kernel.evaluate(&self.context(c, &old_loc), &x_loc, &mut r_loc, None);
-            for (k, &g) in ld.iter().enumerate() {
-                r[g] += r_loc[k];
-            }
+            j_loc.iter_mut().for_each(|v| *v = 0.0);
+            let jac = want_jacobian.then_some(j_loc.as_mut_slice());
+            kernel.evaluate(&self.context(c, &old_loc), &x_loc, &mut r_loc, jac);
+            sink(c, ld, &r_loc, &j_loc);
         }
     }
 
@@ -242,28 +260,11 @@ impl Assembler {
         jac: &mut CscMatrix,
     ) {
         let nloc = self.dofs.local_len();
-        assert_eq!(kernel.local_len(), nloc);
         assert!(Arc::ptr_eq(&jac.pattern, &self.pattern));
         r.iter_mut().for_each(|v| *v = 0.0);
         jac.values.iter_mut().for_each(|v| *v = 0.0);
-        let mut x_loc = vec![0.0; nloc];
-        let mut r_loc = vec![0.0; nloc];
-        let mut j_loc = vec![0.0; nloc * nloc];
-        let mut old_loc = Vec::with_capacity(nloc);
-        for c in 0..self.dofs.n_cells {
-            let ld = self.cell_dofs(c);
-            for (k, &g) in ld.iter().enumerate() {
-                x_loc[k] = x[g];
-            }
-            self.gather(c, old, &mut old_loc);
-            r_loc.iter_mut().for_each(|v| *v = 0.0);
-            j_loc.iter_mut().for_each(|v| *v = 0.0);
-            kernel.evaluate(
-                &self.context(c, &old_loc),
-                &x_loc,
-                &mut r_loc,
-                Some(&mut j_loc),
-            );
+        let values = &mut jac.values;
+        self.cell_loop(kernel, x, old, true, |c, ld, r_loc, j_loc| {
             let sc = &self.scatter[c * nloc * nloc..(c + 1) * nloc * nloc];
             for (i, &gi) in ld.iter().enumerate() {
                 if self.constrained[gi] {
@@ -273,10 +274,10 @@ impl Assembler {
                 let row = &j_loc[i * nloc..(i + 1) * nloc];
                 let pos = &sc[i * nloc..(i + 1) * nloc];
                 for (v, &p) in row.iter().zip(pos) {
-                    jac.values[p as usize] += v;
+                    values[p as usize] += v;
                 }
             }
-        }
+        });
         for (i, &c) in self.constrained.iter().enumerate() {
             if c {
                 r[i] = 0.0;

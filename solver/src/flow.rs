@@ -25,6 +25,17 @@ pub enum VelocityBc<'a> {
     DoNothing,
 }
 
+/// The same Dirichlet data `g` on every boundary part of `mesh` (the MMS and patch tests).
+pub fn dirichlet_everywhere<'a>(
+    mesh: &'a QuadMesh,
+    g: &'a VelocityData,
+) -> Vec<(&'a str, VelocityBc<'a>)> {
+    mesh.boundary_parts
+        .iter()
+        .map(|p| (p.name.as_str(), VelocityBc::Dirichlet(g)))
+        .collect()
+}
+
 /// The fields of a flow problem: u₁, u₂ in Q2, p in P1disc.
 pub fn flow_fields() -> [(&'static str, FieldKind); 3] {
     [

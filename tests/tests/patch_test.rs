@@ -7,7 +7,7 @@
 //! one. With 3×3 Gauss points every Stokes integrand (times det J) is a polynomial of degree
 //! ≤ 5 per direction, so quadrature is exact too; the convective term needs 4×4.
 
-use eulerfsi::flow::{SteadyFlow, VelocityBc};
+use eulerfsi::flow::{dirichlet_everywhere, SteadyFlow};
 use eulerfsi::geometry::CellGeometry;
 use eulerfsi::linsolve::default_solver;
 use eulerfsi::mesh::QuadMesh;
@@ -43,11 +43,7 @@ fn check(convection: bool, viscous: ViscousForm, quadrature: usize) {
         convection,
         viscous,
         forcing: Some(&f),
-        boundary: mesh
-            .boundary_parts
-            .iter()
-            .map(|p| (p.name.as_str(), VelocityBc::Dirichlet(&u)))
-            .collect(),
+        boundary: dirichlet_everywhere(&mesh, &u),
         quadrature,
         newton: NewtonSettings {
             abs_tol: 1e-13,
@@ -110,11 +106,7 @@ fn patch_test_detects_a_solution_outside_the_space() {
         convection: false,
         viscous: ViscousForm::Gradient,
         forcing: Some(&f),
-        boundary: mesh
-            .boundary_parts
-            .iter()
-            .map(|p| (p.name.as_str(), VelocityBc::Dirichlet(&zero)))
-            .collect(),
+        boundary: dirichlet_everywhere(&mesh, &zero),
         quadrature: 3,
         newton: NewtonSettings::default(),
     };

@@ -7,7 +7,7 @@
 
 use std::time::Instant;
 
-use eulerfsi::flow::{SteadyFlow, VelocityBc};
+use eulerfsi::flow::{dirichlet_everywhere, SteadyFlow};
 use eulerfsi::linsolve::{self, LinearSolver};
 use eulerfsi::mesh::QuadMesh;
 use eulerfsi::navier_stokes::ViscousForm;
@@ -30,11 +30,7 @@ pub fn mms_jacobian(level: usize) -> Result<(CscMatrix, Vec<f64>), HarnessError>
         convection: true,
         viscous: ViscousForm::Gradient,
         forcing: Some(&f),
-        boundary: mesh
-            .boundary_parts
-            .iter()
-            .map(|p| (p.name.as_str(), VelocityBc::Dirichlet(&g)))
-            .collect(),
+        boundary: dirichlet_everywhere(&mesh, &g),
         quadrature: 3,
         newton: NewtonSettings::default(),
     };

@@ -7,7 +7,7 @@
 
 use std::time::Instant;
 
-use eulerfsi::flow::{FlowSolution, SteadyFlow, VelocityBc, VelocityData};
+use eulerfsi::flow::{dirichlet_everywhere, FlowSolution, SteadyFlow, VelocityData};
 use eulerfsi::geometry::CellGeometry;
 use eulerfsi::linsolve::LinearSolver;
 use eulerfsi::mesh::QuadMesh;
@@ -165,11 +165,7 @@ fn manufactured_problem<'a>(
         convection,
         viscous: ViscousForm::Gradient,
         forcing: Some(f),
-        boundary: mesh
-            .boundary_parts
-            .iter()
-            .map(|p| (p.name.as_str(), VelocityBc::Dirichlet(g)))
-            .collect(),
+        boundary: dirichlet_everywhere(mesh, g),
         quadrature,
         newton: NewtonSettings {
             verbose,

@@ -303,7 +303,7 @@ impl LinearSolver for StaticCondensation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::flow::{SteadyFlow, VelocityBc};
+    use crate::flow::{dirichlet_everywhere, SteadyFlow};
     use crate::linsolve::faer_lu::FaerLu;
     use crate::mesh::QuadMesh;
     use crate::navier_stokes::ViscousForm;
@@ -319,11 +319,7 @@ mod tests {
             convection: true,
             viscous: ViscousForm::Gradient,
             forcing: Some(&f),
-            boundary: mesh
-                .boundary_parts
-                .iter()
-                .map(|p| (p.name.as_str(), VelocityBc::Dirichlet(&g)))
-                .collect(),
+            boundary: dirichlet_everywhere(&mesh, &g),
             quadrature: 3,
             newton: NewtonSettings::default(),
         };
