@@ -19,13 +19,29 @@ pub const SUITES: [&str; 5] = [
     "dfg-2d1",
 ];
 
+/// `eulerfsi verify`: run one verification suite and print its table.
+#[derive(clap::Args, Debug, Clone)]
 pub struct VerifyArgs {
+    /// Suite name (mms-stokes, mms-ns, lu-crosscheck, theta-order, dfg-2d1).
     pub suite: String,
+    /// Refinement levels, `A..B` inclusive.
+    #[arg(long)]
     pub levels: Option<Levels>,
+    /// Write the result as JSON to this path.
+    #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Timing repeats per level (median and spread are reported).
+    #[arg(long, default_value_t = 3)]
     pub repeats: usize,
+    /// Linear solver: faer, faer-metis or umfpack (with the feature), `+sc` for static
+    /// condensation.
+    #[arg(long, default_value = "faer+sc")]
     pub solver: String,
+    /// Gauss points per direction in assembly.
+    #[arg(long, default_value_t = 3)]
     pub quadrature: usize,
+    /// Print Newton residuals and per-level lines.
+    #[arg(short, long)]
     pub verbose: bool,
 }
 
@@ -198,12 +214,24 @@ pub fn report(opts: &ReportArgs) -> CliResult {
     })
 }
 
+/// `eulerfsi report`: run all suites and write the report (Markdown + SVG + JSON).
+#[derive(clap::Args, Debug, Clone)]
 pub struct ReportArgs {
+    #[arg(long, default_value = "reports")]
     pub out: PathBuf,
+    /// Baseline to compare against (report directory or JSON); default: the committed
+    /// results in OUT/results, read before they are overwritten.
+    #[arg(long)]
     pub baseline: Option<PathBuf>,
+    /// Finest level of the MMS suites.
+    #[arg(long, default_value_t = 7)]
     pub max_level: usize,
+    #[arg(long, default_value_t = 3)]
     pub repeats: usize,
+    /// Linear solver of the MMS suites.
+    #[arg(long, default_value = "faer+sc")]
     pub solver: String,
+    #[arg(short, long)]
     pub verbose: bool,
 }
 

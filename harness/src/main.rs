@@ -5,7 +5,6 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use eulerfsi_harness::cli;
-use eulerfsi_harness::suites::Levels;
 
 #[derive(Parser)]
 #[command(
@@ -20,48 +19,10 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run one verification suite and print its table (mms-stokes, mms-ns, lu-crosscheck).
-    Verify {
-        /// Suite name.
-        suite: String,
-        /// Refinement levels, `A..B` inclusive.
-        #[arg(long)]
-        levels: Option<Levels>,
-        /// Write the result as JSON to this path.
-        #[arg(long)]
-        json: Option<PathBuf>,
-        /// Timing repeats per level (median and spread are reported).
-        #[arg(long, default_value_t = 3)]
-        repeats: usize,
-        /// Linear solver: faer or umfpack (with the feature), `+sc` for static condensation.
-        #[arg(long, default_value = "faer+sc")]
-        solver: String,
-        /// Gauss points per direction in assembly.
-        #[arg(long, default_value_t = 3)]
-        quadrature: usize,
-        /// Print Newton residuals and per-level lines.
-        #[arg(short, long)]
-        verbose: bool,
-    },
-    /// Run all suites and write the report (Markdown + SVG + JSON) to DIR.
-    Report {
-        #[arg(long, default_value = "reports")]
-        out: PathBuf,
-        /// Baseline to compare against (report directory or JSON); default: the committed
-        /// results in OUT/results, read before they are overwritten.
-        #[arg(long)]
-        baseline: Option<PathBuf>,
-        /// Finest level of the MMS suites.
-        #[arg(long, default_value_t = 7)]
-        max_level: usize,
-        #[arg(long, default_value_t = 3)]
-        repeats: usize,
-        /// Linear solver of the MMS suites.
-        #[arg(long, default_value = "faer+sc")]
-        solver: String,
-        #[arg(short, long)]
-        verbose: bool,
-    },
+    /// Run one verification suite and print its table.
+    Verify(cli::VerifyArgs),
+    /// Run all suites and write the report (Markdown + SVG + JSON) to OUT.
+    Report(cli::ReportArgs),
     /// Compare two results (JSON files or report directories); non-zero exit on an accuracy
     /// regression.
     Compare {
@@ -83,38 +44,8 @@ enum Command {
 fn main() -> ExitCode {
     let args = Cli::parse();
     let outcome = match args.command {
-        Command::Verify {
-            suite,
-            levels,
-            json,
-            repeats,
-            solver,
-            quadrature,
-            verbose,
-        } => cli::verify(&cli::VerifyArgs {
-            suite,
-            levels,
-            json,
-            repeats,
-            solver,
-            quadrature,
-            verbose,
-        }),
-        Command::Report {
-            out,
-            baseline,
-            max_level,
-            repeats,
-            solver,
-            verbose,
-        } => cli::report(&cli::ReportArgs {
-            out,
-            baseline,
-            max_level,
-            repeats,
-            solver,
-            verbose,
-        }),
+        Command::Verify(args) => cli::verify(&args),
+        Command::Report(args) => cli::report(&args),
         Command::Compare {
             base,
             new,

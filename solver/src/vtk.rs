@@ -159,6 +159,28 @@ pub fn write_vtu_with(
     std::fs::write(path, text)
 }
 
+/// A caller-supplied array, checked to hold `components` values per entity (`count` of them).
+fn precomputed(
+    name: &str,
+    components: usize,
+    values: &[f64],
+    count: usize,
+    kind: &str,
+    entity: &str,
+) -> io::Result<Array> {
+    if components == 0 || values.len() != components * count {
+        return Err(invalid(format!(
+            "{kind} data `{name}` has {} values, expected {components} per {entity} ({count} {entity}s)",
+            values.len()
+        )));
+    }
+    Ok(Array {
+        name: name.to_string(),
+        components,
+        values: values.to_vec(),
+    })
+}
+
 fn invalid(msg: String) -> io::Error {
     io::Error::new(io::ErrorKind::InvalidInput, msg)
 }
@@ -253,36 +275,14 @@ pub fn vtu_string(
                 };
                 (&mut point_arrays, array)
             }
-            FieldSource::Point { components, values } => {
-                if *components == 0 || values.len() != components * np {
-                    return Err(invalid(format!(
-                        "point data `{}` has {} values, expected {components} per Q2 node ({np} nodes)",
-                        out.name,
-                        values.len()
-                    )));
-                }
-                let array = Array {
-                    name: out.name.clone(),
-                    components: *components,
-                    values: values.clone(),
-                };
-                (&mut point_arrays, array)
-            }
-            FieldSource::Cell { components, values } => {
-                if *components == 0 || values.len() != components * nc {
-                    return Err(invalid(format!(
-                        "cell data `{}` has {} values, expected {components} per cell ({nc} cells)",
-                        out.name,
-                        values.len()
-                    )));
-                }
-                let array = Array {
-                    name: out.name.clone(),
-                    components: *components,
-                    values: values.clone(),
-                };
-                (&mut cell_arrays, array)
-            }
+            FieldSource::Point { components, values } => (
+                &mut point_arrays,
+                precomputed(&out.name, *components, values, np, "point", "Q2 node")?,
+            ),
+            FieldSource::Cell { components, values } => (
+                &mut cell_arrays,
+                precomputed(&out.name, *components, values, nc, "cell", "cell")?,
+            ),
         };
         target.push(array);
     }

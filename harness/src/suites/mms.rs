@@ -9,7 +9,6 @@ use std::time::Instant;
 
 use eulerfsi::flow::{dirichlet_everywhere, FlowSolution, SteadyFlow, VelocityData};
 use eulerfsi::geometry::CellGeometry;
-use eulerfsi::linsolve::LinearSolver;
 use eulerfsi::mesh::QuadMesh;
 use eulerfsi::navier_stokes::{Forcing, ViscousForm};
 use eulerfsi::newton::NewtonSettings;
@@ -110,7 +109,7 @@ pub fn solve(
     kind: FlowKind,
     mesh: &QuadMesh,
     quadrature: usize,
-    solver: &mut dyn LinearSolver,
+    solver: &str,
     verbose: bool,
 ) -> Result<FlowSolution, HarnessError> {
     let target = viscosity(kind);
@@ -133,11 +132,14 @@ pub fn solve(
     let (disc, mut x) =
         manufactured_problem(mesh, stages[0], convection, &f0, &g, quadrature, verbose)
             .discretise(mesh)?;
+    // the solver is built from the discretisation's own dof map (static condensation needs
+    // its cell blocks), so no second dof map is made
+    let mut lu = make_solver(solver, &disc.assembler.dofs)?;
     let mut total = eulerfsi::newton::NewtonReport::default();
     for &nu in &stages {
         let f = exact::forcing(nu, convection);
         let rep = manufactured_problem(mesh, nu, convection, &f, &g, quadrature, verbose)
-            .solve_on(&disc, &mut x, solver)?;
+            .solve_on(&disc, &mut x, lu.as_mut())?;
         total.iterations += rep.iterations;
         total.residuals.extend(rep.residuals);
         total.assemble_s += rep.assemble_s;
@@ -286,9 +288,7 @@ pub fn run(cfg: &MmsConfig) -> Result<SuiteResult, HarnessError> {
             pb.set_message(format!("{} level {level}", mk.name()));
             let mesh = mk.mesh(level);
             let s = Instant::now();
-            let dofs = eulerfsi::dofmap::DofMap::new(&mesh, &eulerfsi::flow::flow_fields());
-            let mut lu = make_solver(&cfg.solver, &dofs)?;
-            let sol = solve(cfg.kind, &mesh, cfg.quadrature, lu.as_mut(), cfg.verbose)?;
+            let sol = solve(cfg.kind, &mesh, cfg.quadrature, &cfg.solver, cfg.verbose)?;
             let total = s.elapsed().as_secs_f64();
             let e = errors(&mesh, &sol);
             let h = 1.0 / (1usize << level) as f64;
