@@ -7,7 +7,7 @@
 //! One module per idea: [`mesh`] (quadrilateral meshes and hierarchical refinement),
 //! [`quadrature`], [`element`] (Q2 and non-parametric P1disc) and [`geometry`] (the cell
 //! map), [`dofmap`] and [`assembly`], the physics terms ([`navier_stokes`]), [`newton`],
-//! [`linsolve`] (sparse LU back ends behind one trait), [`flow`] (a steady flow problem)
+//! [`linsolve`] (sparse LU back ends behind one trait), [`flow`] (a steady flow problem), [`forces`] (drag and lift)
 //! and [`norms`] (error norms for verification); input and output: [`gmsh`] (quadrilateral
 //! meshes from Gmsh `.msh` files) and [`vtk`] (`.vtu`/`.pvd` files for ParaView).
 
@@ -19,6 +19,7 @@ pub mod assembly;
 pub mod dofmap;
 pub mod element;
 pub mod flow;
+pub mod forces;
 pub mod geometries;
 pub mod geometry;
 pub mod gmsh;

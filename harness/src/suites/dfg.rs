@@ -13,6 +13,7 @@
 use std::time::Instant;
 
 use eulerfsi::flow::{SteadyFlow, VelocityBc};
+use eulerfsi::forces::{force_coefficients, volume_force};
 use eulerfsi::geometries::dfg_channel;
 use eulerfsi::navier_stokes::ViscousForm;
 use eulerfsi::newton::NewtonSettings;
@@ -76,18 +77,11 @@ pub fn solve_level(level: usize, solver: &str, verbose: bool) -> Result<DfgValue
     let asm = &disc.assembler;
     let dofs = &asm.dofs;
     // forces by the volume formulation
-    let mut r = vec![0.0; dofs.n_dofs];
-    asm.residual_unconstrained(&problem.kernel(), &x, &[], &mut r);
     let cyl = mesh
         .boundary_part("cylinder")
         .expect("the DFG mesh has a cylinder");
-    let (u1, u2) = (dofs.fields[0].offset, dofs.fields[1].offset);
-    let (mut fx, mut fy) = (0.0, 0.0);
-    for node in dofs.boundary_q2_nodes(&mesh, cyl) {
-        fx -= r[u1 + node];
-        fy -= r[u2 + node];
-    }
-    let scale = 2.0 / ((2.0 * U_MAX / 3.0).powi(2) * 0.1);
+    let force = volume_force(&mesh, asm, &problem.kernel(), &x, &[], cyl);
+    let [cd, cl] = force_coefficients(force, 1.0, 2.0 * U_MAX / 3.0, 0.1);
     let p = |pt| {
         probe::evaluate(&mesh, dofs, &x, "p", pt)
             .ok_or_else(|| HarnessError::Other(format!("pressure probe {pt:?} outside the mesh")))
@@ -95,8 +89,8 @@ pub fn solve_level(level: usize, solver: &str, verbose: bool) -> Result<DfgValue
     let dp = p([0.15, 0.2])? - p([0.25, 0.2])?;
     Ok(DfgValues {
         ndof: dofs.n_dofs,
-        cd: scale * fx,
-        cl: scale * fy,
+        cd,
+        cl,
         dp,
         newton_iters: newton.iterations,
         wall_s: t.elapsed().as_secs_f64(),
