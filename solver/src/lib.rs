@@ -17,8 +17,10 @@
 
 pub mod assembly;
 pub mod dofmap;
+pub mod elastic;
 pub mod element;
 pub mod flow;
+pub mod fluid_solid;
 pub mod forces;
 pub mod geometries;
 pub mod geometry;

@@ -58,10 +58,12 @@ impl UnsteadyState {
     }
 }
 
-struct StepSystem<'a> {
-    asm: &'a Assembler,
-    kernel: &'a dyn CellKernel,
-    old: &'a [f64],
+/// One θ sub-step as a nonlinear system: the kernel reads the state before the step from
+/// `old` (shared with the fluid–elastic model, [`crate::fluid_solid`]).
+pub(crate) struct StepSystem<'a> {
+    pub(crate) asm: &'a Assembler,
+    pub(crate) kernel: &'a dyn CellKernel,
+    pub(crate) old: &'a [f64],
 }
 
 impl NonlinearSystem for StepSystem<'_> {
