@@ -11,12 +11,13 @@ use crate::suites::{lu_crosscheck, Levels};
 pub type CliResult = Result<ExitCode, Box<dyn std::error::Error>>;
 
 /// The suites `eulerfsi verify` knows.
-pub const SUITES: [&str; 5] = [
+pub const SUITES: [&str; 6] = [
     "mms-stokes",
     "mms-ns",
     "lu-crosscheck",
     "theta-order",
     "dfg-2d1",
+    "jacobian-check",
 ];
 
 /// `eulerfsi verify`: run one verification suite and print its table.
@@ -76,6 +77,9 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
             }
             c.solver = args.solver.clone();
             crate::suites::theta_order::run(&c)?
+        }
+        "jacobian-check" => {
+            crate::suites::jacobian_check::run(args.levels.map(|l| l.last).unwrap_or(2))?
         }
         other => {
             return Err(format!("unknown suite `{other}`; available: {}", SUITES.join(", ")).into())

@@ -1,6 +1,8 @@
 //! The verification suites of `eulerfsi verify` (SPEC §5).
 
+pub mod cylinder_shear;
 pub mod dfg;
+pub mod jacobian_check;
 pub mod lu_crosscheck;
 pub mod manufactured;
 pub mod mms;

@@ -1,0 +1,153 @@
+//! The cylinder-shear reversibility scene (thesis §4.1, SPEC §4), shared by the suites
+//! `area-table` and `jacobian-check`.
+//!
+//! Domain [−1, 1]² at level L (2^L × 2^L cells), an elastic disk r = 0.5 at the origin,
+//! ν = 1, G = 4, ρ = 1, Crank–Nicolson with Δt = 0.1 to T = 12. The walls y = ±1 move with
+//! u = (±0.5, 0) for 0 ≤ t ≤ 2 and are at rest after ("the shear velocity on the walls is
+//! released", our reading, SPEC §4); left and right are do-nothing. Initial state at rest.
+
+use eulerfsi::elastic::Formulation;
+use eulerfsi::fluid_solid::{Disk, FluidSolidFlow, FluidSolidState};
+use eulerfsi::linsolve::LinearSolver;
+use eulerfsi::mesh::QuadMesh;
+use eulerfsi::navier_stokes::ViscousForm;
+use eulerfsi::newton::{NewtonReport, NewtonSettings};
+use eulerfsi::time_scheme::TimeScheme;
+use eulerfsi::unsteady::UnsteadyBc;
+
+use super::HarnessError;
+
+/// The scene's parameters (defaults: SPEC §4).
+#[derive(Debug, Clone)]
+pub struct CylinderShearConfig {
+    pub level: usize,
+    /// `thesis` or `blended` (SPEC §1).
+    pub formulation: String,
+    pub nu: f64,
+    pub shear_modulus: f64,
+    pub dt: f64,
+    pub t_end: f64,
+    /// The walls move until this time and are at rest after.
+    pub shear_until: f64,
+    pub wall_speed: f64,
+    pub radius: f64,
+    /// Width of the smoothed Heaviside of `blended` in cells (ε = width·h).
+    pub epsilon_cells: f64,
+    pub solver: String,
+    pub verbose: bool,
+}
+
+impl Default for CylinderShearConfig {
+    fn default() -> Self {
+        Self {
+            level: 3,
+            formulation: "thesis".into(),
+            nu: 1.0,
+            shear_modulus: 4.0,
+            dt: 0.1,
+            t_end: 12.0,
+            shear_until: 2.0,
+            wall_speed: 0.5,
+            radius: 0.5,
+            epsilon_cells: 1.5,
+            solver: "faer+sc".into(),
+            verbose: false,
+        }
+    }
+}
+
+type WallVelocity = Box<dyn Fn([f64; 2], f64) -> [f64; 2] + Sync>;
+
+/// The scene set up on its mesh.
+pub struct CylinderShear {
+    pub cfg: CylinderShearConfig,
+    pub mesh: QuadMesh,
+    /// h = 2/2^L, the cell size.
+    pub h: f64,
+    pub formulation: Formulation,
+    top: WallVelocity,
+    bottom: WallVelocity,
+}
+
+impl CylinderShear {
+    pub fn new(cfg: &CylinderShearConfig) -> Result<Self, HarnessError> {
+        let mesh = QuadMesh::square_pm1(cfg.level);
+        let h = 2.0 / (1usize << cfg.level) as f64;
+        let formulation = match cfg.formulation.as_str() {
+            "thesis" => Formulation::Thesis,
+            "blended" => Formulation::Blended {
+                epsilon: cfg.epsilon_cells * h,
+                // B relaxes to I in the fluid within about one step (module doc of
+                // eulerfsi::elastic).
+                relax_time: cfg.dt,
+            },
+            other => {
+                return Err(HarnessError::Other(format!(
+                    "unknown formulation `{other}`; expected thesis or blended"
+                )))
+            }
+        };
+        let (until, speed) = (cfg.shear_until, cfg.wall_speed);
+        // a small tolerance so that the step ending at t = 2 still sees the moving walls
+        let wall = move |sign: f64| -> WallVelocity {
+            Box::new(move |_p, t| {
+                if t <= until + 1e-9 {
+                    [sign * speed, 0.0]
+                } else {
+                    [0.0, 0.0]
+                }
+            })
+        };
+        Ok(Self {
+            cfg: cfg.clone(),
+            mesh,
+            h,
+            formulation,
+            top: wall(1.0),
+            bottom: wall(-1.0),
+        })
+    }
+
+    pub fn problem(&self) -> FluidSolidFlow<'_> {
+        FluidSolidFlow {
+            rho: 1.0,
+            nu: self.cfg.nu,
+            shear_modulus: self.cfg.shear_modulus,
+            formulation: self.formulation,
+            viscous: ViscousForm::Symmetric,
+            boundary: vec![
+                ("top", UnsteadyBc::Dirichlet(&*self.top)),
+                ("bottom", UnsteadyBc::Dirichlet(&*self.bottom)),
+                ("left", UnsteadyBc::DoNothing),
+                ("right", UnsteadyBc::DoNothing),
+            ],
+            b_dirichlet: None,
+            disks: vec![Disk {
+                centre: [0.0, 0.0],
+                radius: self.cfg.radius,
+            }],
+            scheme: TimeScheme::CrankNicolson,
+            quadrature: 3,
+            newton: NewtonSettings {
+                abs_tol: 1e-9,
+                verbose: self.cfg.verbose,
+                ..NewtonSettings::default()
+            },
+        }
+    }
+
+    /// One time step of Δt, with the level-set transport of the `thesis` formulation.
+    pub fn step(
+        &self,
+        problem: &FluidSolidFlow,
+        state: &mut FluidSolidState,
+        solver: &mut dyn LinearSolver,
+    ) -> Result<Vec<NewtonReport>, HarnessError> {
+        Ok(problem.step(
+            state,
+            self.cfg.dt,
+            solver,
+            &mut |_asm, _old, _new, _k, _theta, _phi| {},
+        )?)
+    }
+}

@@ -1,0 +1,155 @@
+//! Suite `jacobian-check` (issue #4): the analytic Jacobian of the fluid–elastic θ-step
+//! against the central finite-difference Jacobian the thesis builds (eq. (2.8.4)),
+//!
+//! ```text
+//!   [∂F/∂X]_ij ≈ (F_i(X + α e_j) − F_i(X − α e_j)) / 2α,
+//! ```
+//!
+//! block by block (u, p, B, φ), on a small mesh with a deformed state: the cylinder-shear
+//! scene (SPEC §4) advanced a few Crank–Nicolson steps, plus a smooth perturbation so that
+//! no term vanishes by symmetry. Constrained rows (Dirichlet, the identity rows of the
+//! assembly) are excluded; α_j = 10⁻⁶ max(1, |X_j|).
+
+use eulerfsi::linsolve::faer_lu::FaerLu;
+use serde_json::json;
+
+use super::cylinder_shear::{CylinderShear, CylinderShearConfig};
+use super::HarnessError;
+use crate::results::{Row, SuiteResult};
+
+/// The bound of the issue: max |J_analytic − J_fd| / max |J_analytic| per block.
+pub const TOLERANCE: f64 = 1e-6;
+
+/// Field groups of the Newton system, by field name.
+fn group_of(name: &str) -> &'static str {
+    match name {
+        "u1" | "u2" => "u",
+        "p" => "p",
+        "B11" | "B12" | "B22" => "B",
+        _ => "phi",
+    }
+}
+
+pub fn run(level: usize) -> Result<SuiteResult, HarnessError> {
+    let mut result = SuiteResult::new("jacobian-check");
+    let mut worst: f64 = 0.0;
+    for formulation in ["thesis", "blended"] {
+        let cfg = CylinderShearConfig {
+            level,
+            formulation: formulation.into(),
+            ..CylinderShearConfig::default()
+        };
+        let scene = CylinderShear::new(&cfg)?;
+        let problem = scene.problem();
+        let mut state = problem.start(&scene.mesh, 0.0)?;
+        let mut lu = FaerLu::new();
+        for _ in 0..3 {
+            scene.step(&problem, &mut state, &mut lu)?;
+        }
+        let asm = &state.assembler;
+        let dofs = &asm.dofs;
+        let n = dofs.n_dofs;
+        // a smooth perturbation of the free dofs
+        let mut x = state.x.clone();
+        for (i, v) in x.iter_mut().enumerate() {
+            if !asm.is_constrained(i) {
+                *v += 0.05 * ((i as f64) * 0.37).sin();
+            }
+        }
+        let old = state.x.clone();
+        let k = cfg.dt;
+        let kernel = problem.kernel(k, 0.5);
+        let mut r = vec![0.0; n];
+        let mut jac = asm.new_matrix();
+        asm.residual_and_jacobian_with_old(&kernel, &x, &old, &mut r, &mut jac);
+        let dense_analytic = jac.to_dense();
+        let groups: Vec<&str> = (0..n)
+            .map(|i| {
+                let f = dofs
+                    .fields
+                    .iter()
+                    .find(|f| i >= f.offset && i < f.offset + f.len)
+                    .expect("every dof is in a field");
+                group_of(&f.name)
+            })
+            .collect();
+        let names: Vec<&str> = {
+            let mut v: Vec<&str> = dofs.fields.iter().map(|f| group_of(&f.name)).collect();
+            v.dedup();
+            v
+        };
+        // [row group][col group] = (max |diff|, max |J|)
+        let mut stats = vec![vec![(0.0f64, 0.0f64); names.len()]; names.len()];
+        let gi = |g: &str| names.iter().position(|n| *n == g).unwrap();
+        let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
+        let mut xp = x.clone();
+        for j in 0..n {
+            if asm.is_constrained(j) {
+                continue;
+            }
+            let alpha = 1e-6 * x[j].abs().max(1.0);
+            xp[j] = x[j] + alpha;
+            asm.residual_with_old(&kernel, &xp, &old, &mut rp);
+            xp[j] = x[j] - alpha;
+            asm.residual_with_old(&kernel, &xp, &old, &mut rm);
+            xp[j] = x[j];
+            let cg = gi(groups[j]);
+            for i in 0..n {
+                if asm.is_constrained(i) {
+                    continue;
+                }
+                let fd = (rp[i] - rm[i]) / (2.0 * alpha);
+                let an = dense_analytic[i][j];
+                let s = &mut stats[gi(groups[i])][cg];
+                s.0 = s.0.max((fd - an).abs());
+                s.1 = s.1.max(an.abs());
+            }
+        }
+        for (a, ra) in names.iter().enumerate() {
+            for (b, cb) in names.iter().enumerate() {
+                let (diff, size) = stats[a][b];
+                if size == 0.0 && diff == 0.0 {
+                    continue; // a block that is structurally zero (e.g. p–p, p–B)
+                }
+                let rel = if size > 0.0 {
+                    diff / size
+                } else {
+                    f64::INFINITY
+                };
+                worst = worst.max(rel);
+                let mut row = Row::new();
+                row.insert("formulation".into(), json!(formulation));
+                row.insert("block".into(), json!(format!("{ra}-{cb}")));
+                row.insert("n".into(), json!(n));
+                row.insert("max_abs_entry".into(), json!(size));
+                row.insert("max_abs_diff".into(), json!(diff));
+                row.insert("rel_diff".into(), json!(rel));
+                result.rows.push(row);
+            }
+        }
+    }
+    result.summary.insert("max_rel_diff".into(), json!(worst));
+    result
+        .summary
+        .insert("max_rel_diff_ceiling".into(), json!(TOLERANCE));
+    let m = &mut result.meta;
+    m.insert("key_columns".into(), json!(["formulation", "block"]));
+    m.insert("error_columns".into(), json!(["rel_diff"]));
+    m.insert("time_columns".into(), json!([]));
+    m.insert(
+        "title".into(),
+        json!("Jacobian check: analytic against central differences (thesis eq. 2.8.4)"),
+    );
+    m.insert(
+        "description".into(),
+        json!(format!(
+            "The cylinder-shear scene at level {level} after 3 Crank–Nicolson steps of Δt = \
+             0.1, plus a smooth perturbation of every free dof; the θ-step residual of the \
+             full model (u, p, B, and φ for `blended`) differentiated by central differences \
+             with α_j = 1e-6·max(1, |X_j|), compared per block (rows-columns) with the \
+             assembled analytic Jacobian. `rel_diff` = max |J − J_fd| / max |J| in the block; \
+             the issue's bound is {TOLERANCE:e}."
+        )),
+    );
+    Ok(result)
+}
