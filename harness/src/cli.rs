@@ -264,15 +264,25 @@ pub fn compare(base: &Path, new: &Path, tolerance: f64) -> CliResult {
     }
 }
 
-pub fn export_matrix(level: usize, out: &Path) -> CliResult {
-    let (a, _) = lu_crosscheck::mms_jacobian(level)?;
+pub fn export_matrix(level: usize, out: &Path, problem: &str) -> CliResult {
+    let a = match problem {
+        "mms-ns" => lu_crosscheck::mms_jacobian(level)?.0,
+        "cylinder-shear-thesis" => crate::suites::jacobian_check::deformed_jacobian(level, "thesis")?.jacobian,
+        "cylinder-shear-blended" => crate::suites::jacobian_check::deformed_jacobian(level, "blended")?.jacobian,
+        other => {
+            return Err(format!(
+                "unknown problem `{other}`; expected mms-ns, cylinder-shear-thesis or cylinder-shear-blended"
+            )
+            .into())
+        }
+    };
     let mut w = std::io::BufWriter::new(
         std::fs::File::create(out).map_err(|e| format!("cannot write {}: {e}", out.display()))?,
     );
     writeln!(w, "%%MatrixMarket matrix coordinate real general")?;
     writeln!(
         w,
-        "% eulerfsi MMS Navier–Stokes Jacobian, unit square level {level}"
+        "% eulerfsi Jacobian of {problem}, level {level}"
     )?;
     writeln!(w, "{} {} {}", a.n(), a.n(), a.nnz())?;
     let (cp, ri) = (a.pattern.col_ptr(), a.pattern.row_idx());

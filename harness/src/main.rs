@@ -32,12 +32,16 @@ enum Command {
         #[arg(long, default_value_t = 0.02)]
         tolerance: f64,
     },
-    /// Write the MMS Navier–Stokes Jacobian of a level as MatrixMarket (for external solvers).
+    /// Write a Jacobian of a level as MatrixMarket (for external solvers): the MMS
+    /// Navier–Stokes one, or the fluid–elastic cylinder-shear one after 3 steps.
     ExportMatrix {
         #[arg(long)]
         level: usize,
         #[arg(long)]
         out: PathBuf,
+        /// mms-ns, cylinder-shear-thesis or cylinder-shear-blended
+        #[arg(long, default_value = "mms-ns")]
+        problem: String,
     },
 }
 
@@ -51,7 +55,11 @@ fn main() -> ExitCode {
             new,
             tolerance,
         } => cli::compare(&base, &new, tolerance),
-        Command::ExportMatrix { level, out } => cli::export_matrix(level, &out),
+        Command::ExportMatrix {
+            level,
+            out,
+            problem,
+        } => cli::export_matrix(level, &out, &problem),
     };
     match outcome {
         Ok(code) => code,

@@ -10,7 +10,9 @@
 //! no term vanishes by symmetry. Constrained rows (Dirichlet, the identity rows of the
 //! assembly) are excluded; α_j = 10⁻⁶ max(1, |X_j|).
 
+use eulerfsi::fluid_solid::FluidSolidState;
 use eulerfsi::linsolve::faer_lu::FaerLu;
+use eulerfsi::sparse::CscMatrix;
 use serde_json::json;
 
 use super::cylinder_shear::{CylinderShear, CylinderShearConfig};
@@ -30,39 +32,64 @@ fn group_of(name: &str) -> &'static str {
     }
 }
 
+/// A θ-step of the cylinder-shear scene at a deformed state.
+pub struct DeformedStep {
+    pub scene: CylinderShear,
+    /// The state after 3 steps; `state.x` is the smoothly perturbed point of evaluation.
+    pub state: FluidSolidState,
+    /// The state before the step (the unperturbed one).
+    pub old: Vec<f64>,
+    /// The analytic Jacobian at `state.x`.
+    pub jacobian: CscMatrix,
+}
+
+/// The assembled θ-step Jacobian of the cylinder-shear scene at `level` after 3 steps, at a
+/// smoothly perturbed state.
+pub fn deformed_jacobian(level: usize, formulation: &str) -> Result<DeformedStep, HarnessError> {
+    let cfg = CylinderShearConfig {
+        level,
+        formulation: formulation.into(),
+        ..CylinderShearConfig::default()
+    };
+    let scene = CylinderShear::new(&cfg)?;
+    let problem = scene.problem();
+    let mut state = problem.start(&scene.mesh, 0.0)?;
+    let mut lu = FaerLu::new();
+    for _ in 0..3 {
+        scene.step(&problem, &mut state, &mut lu)?;
+    }
+    let old = state.x.clone();
+    for i in 0..old.len() {
+        if !state.assembler.is_constrained(i) {
+            state.x[i] += 0.05 * ((i as f64) * 0.37).sin();
+        }
+    }
+    let kernel = problem.kernel(cfg.dt, 0.5);
+    let asm = &state.assembler;
+    let mut r = vec![0.0; asm.n_dofs()];
+    let mut jacobian = asm.new_matrix();
+    asm.residual_and_jacobian_with_old(&kernel, &state.x, &old, &mut r, &mut jacobian);
+    drop(problem);
+    Ok(DeformedStep {
+        scene,
+        state,
+        old,
+        jacobian,
+    })
+}
+
 pub fn run(level: usize) -> Result<SuiteResult, HarnessError> {
     let mut result = SuiteResult::new("jacobian-check");
     let mut worst: f64 = 0.0;
     for formulation in ["thesis", "blended"] {
-        let cfg = CylinderShearConfig {
-            level,
-            formulation: formulation.into(),
-            ..CylinderShearConfig::default()
-        };
-        let scene = CylinderShear::new(&cfg)?;
-        let problem = scene.problem();
-        let mut state = problem.start(&scene.mesh, 0.0)?;
-        let mut lu = FaerLu::new();
-        for _ in 0..3 {
-            scene.step(&problem, &mut state, &mut lu)?;
-        }
-        let asm = &state.assembler;
+        let step = deformed_jacobian(level, formulation)?;
+        let problem = step.scene.problem();
+        let kernel = problem.kernel(step.scene.cfg.dt, 0.5);
+        let (x, old) = (&step.state.x, &step.old);
+        let asm = &step.state.assembler;
         let dofs = &asm.dofs;
         let n = dofs.n_dofs;
-        // a smooth perturbation of the free dofs
-        let mut x = state.x.clone();
-        for (i, v) in x.iter_mut().enumerate() {
-            if !asm.is_constrained(i) {
-                *v += 0.05 * ((i as f64) * 0.37).sin();
-            }
-        }
-        let old = state.x.clone();
-        let k = cfg.dt;
-        let kernel = problem.kernel(k, 0.5);
-        let mut r = vec![0.0; n];
-        let mut jac = asm.new_matrix();
-        asm.residual_and_jacobian_with_old(&kernel, &x, &old, &mut r, &mut jac);
-        let dense_analytic = jac.to_dense();
+        let dense_analytic = step.jacobian.to_dense();
         let groups: Vec<&str> = (0..n)
             .map(|i| {
                 let f = dofs
@@ -89,9 +116,9 @@ pub fn run(level: usize) -> Result<SuiteResult, HarnessError> {
             }
             let alpha = 1e-6 * x[j].abs().max(1.0);
             xp[j] = x[j] + alpha;
-            asm.residual_with_old(&kernel, &xp, &old, &mut rp);
+            asm.residual_with_old(&kernel, &xp, old, &mut rp);
             xp[j] = x[j] - alpha;
-            asm.residual_with_old(&kernel, &xp, &old, &mut rm);
+            asm.residual_with_old(&kernel, &xp, old, &mut rm);
             xp[j] = x[j];
             let cg = gi(groups[j]);
             for i in 0..n {
