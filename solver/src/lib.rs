@@ -23,6 +23,7 @@ pub mod forces;
 pub mod geometries;
 pub mod geometry;
 pub mod gmsh;
+pub mod interface;
 pub mod linsolve;
 pub mod mesh;
 pub mod navier_stokes;
