@@ -130,6 +130,9 @@ pub struct Segment {
     pub a: [f64; 2],
     pub b: [f64; 2],
     pub cell: usize,
+    /// The ends in the reference square of `cell`.
+    pub ref_a: [f64; 2],
+    pub ref_b: [f64; 2],
 }
 
 impl Segment {
@@ -140,6 +143,12 @@ impl Segment {
     /// Distance from `p` to the segment.
     #[inline]
     pub fn distance(&self, p: [f64; 2]) -> f64 {
+        self.closest(p).0
+    }
+
+    /// Distance from `p` to the segment and the parameter t ∈ [0, 1] of the closest point.
+    #[inline]
+    pub fn closest(&self, p: [f64; 2]) -> (f64, f64) {
         let d = [self.b[0] - self.a[0], self.b[1] - self.a[1]];
         let w = [p[0] - self.a[0], p[1] - self.a[1]];
         let dd = d[0] * d[0] + d[1] * d[1];
@@ -148,7 +157,61 @@ impl Segment {
         } else {
             0.0
         };
-        (w[0] - t * d[0]).hypot(w[1] - t * d[1])
+        ((w[0] - t * d[0]).hypot(w[1] - t * d[1]), t)
+    }
+}
+
+impl CellLevelSet {
+    /// The point of the discrete interface {φ_h = 0} of this cell closest to `p`, found
+    /// from the reference point `s0` (e.g. the closest point of a zero-level chord) by
+    /// iterating a Newton step onto φ_h = 0 along ∇φ together with a step along the tangent
+    /// towards p; None when it does not converge or leaves the neighbourhood of the cell
+    /// (|s| > 1.5, where the polynomial is no longer this cell's field).
+    pub fn foot_point(&self, p: [f64; 2], s0: [f64; 2]) -> Option<[f64; 2]> {
+        let mut s = s0;
+        for _ in 0..20 {
+            let v = q2::values(s);
+            let rg = q2::gradients(s);
+            let (x, _, grad) = map_point(&self.nodes, &v, &rg);
+            let mut phi = 0.0;
+            let mut g = [0.0; 2];
+            let mut jac = [[0.0; 2]; 2];
+            for a in 0..9 {
+                phi += v[a] * self.phi[a];
+                g[0] += grad[a][0] * self.phi[a];
+                g[1] += grad[a][1] * self.phi[a];
+                for i in 0..2 {
+                    jac[i][0] += self.nodes[a][i] * rg[a][0];
+                    jac[i][1] += self.nodes[a][i] * rg[a][1];
+                }
+            }
+            let gg = g[0] * g[0] + g[1] * g[1];
+            if !(gg > 0.0) {
+                return None;
+            }
+            let gn = gg.sqrt();
+            let t = [-g[1] / gn, g[0] / gn];
+            let along = (p[0] - x[0]) * t[0] + (p[1] - x[1]) * t[1];
+            let dx = [
+                -phi * g[0] / gg + along * t[0],
+                -phi * g[1] / gg + along * t[1],
+            ];
+            let det = jac[0][0] * jac[1][1] - jac[0][1] * jac[1][0];
+            let ds = [
+                (jac[1][1] * dx[0] - jac[0][1] * dx[1]) / det,
+                (-jac[1][0] * dx[0] + jac[0][0] * dx[1]) / det,
+            ];
+            s = [s[0] + ds[0], s[1] + ds[1]];
+            if !(s[0].abs() <= 1.5 && s[1].abs() <= 1.5) {
+                return None;
+            }
+            if ds[0].abs() + ds[1].abs() < 1e-13 {
+                let v = q2::values(s);
+                let (x, _, _) = map_point(&self.nodes, &v, &q2::gradients(s));
+                return Some(x);
+            }
+        }
+        None
     }
 }
 
@@ -259,6 +322,8 @@ fn oriented_segment(
         a: cell.map(ra).0,
         b: cell.map(rb).0,
         cell: 0,
+        ref_a: ra,
+        ref_b: rb,
     })
 }
 

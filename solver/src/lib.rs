@@ -24,6 +24,7 @@ pub mod geometries;
 pub mod geometry;
 pub mod gmsh;
 pub mod interface;
+pub mod level_set;
 pub mod linsolve;
 pub mod mesh;
 pub mod navier_stokes;
