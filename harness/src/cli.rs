@@ -11,18 +11,19 @@ use crate::suites::{lu_crosscheck, Levels};
 pub type CliResult = Result<ExitCode, Box<dyn std::error::Error>>;
 
 /// The suites `eulerfsi verify` knows.
-pub const SUITES: [&str; 5] = [
+pub const SUITES: [&str; 6] = [
     "mms-stokes",
     "mms-ns",
     "lu-crosscheck",
     "theta-order",
     "dfg-2d1",
+    "levelset-area",
 ];
 
 /// `eulerfsi verify`: run one verification suite and print its table.
 #[derive(clap::Args, Debug, Clone)]
 pub struct VerifyArgs {
-    /// Suite name (mms-stokes, mms-ns, lu-crosscheck, theta-order, dfg-2d1).
+    /// Suite name (mms-stokes, mms-ns, lu-crosscheck, theta-order, dfg-2d1, levelset-area).
     pub suite: String,
     /// Refinement levels, `A..B` inclusive.
     #[arg(long)]
@@ -68,6 +69,10 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
         "dfg-2d1" => {
             let levels = args.levels.unwrap_or(Levels { first: 1, last: 3 });
             crate::suites::dfg::run(levels, &args.solver, args.verbose)?
+        }
+        "levelset-area" => {
+            let levels = args.levels.unwrap_or(Levels { first: 3, last: 6 });
+            crate::suites::level_set::run(levels, &args.solver, args.verbose)?
         }
         "theta-order" => {
             let mut c = crate::suites::theta_order::ThetaOrderConfig::default();

@@ -18,13 +18,15 @@
 //!   [M + kθA] φⁿ⁺¹ = [M − k(1 − θ)A] φⁿ,     A_ij = ∫ (u·∇φ_j) φ_i
 //! ```
 //!
-//! (with a consistent mass matrix). **Boundary:** no condition is imposed anywhere. At
-//! outflow Galerkin needs none; at inflow (u·n < 0) the hyperbolic problem would need data,
-//! and without it the boundary values are whatever the discrete equation gives there. The
-//! scenes keep the solid away from the boundary, and reinitialisation (brute force,
-//! clipping) overwrites the far field anyway, so what enters through the inflow boundary
-//! never reaches the interface within the times simulated; a scene that needs inflow data
-//! would add Dirichlet rows through `Assembler::set_constrained`.
+//! (with a consistent mass matrix). **Boundary:** at outflow Galerkin needs nothing. At
+//! inflow (u·n < 0 at a boundary node) the hyperbolic problem needs data; the standalone
+//! driver by default holds φ there at its old value ([`Inflow::HoldOld`], Dirichlet rows
+//! through `Assembler::set_constrained`): what enters is fluid with the level-set value it
+//! had, which keeps the inflow boundary positive. [`Inflow::Free`] imposes nothing (the
+//! boundary values are then whatever the discrete equation gives); measured with clipping
+//! (flat φ = band far away) that lets Galerkin ripples at the inflow boundary cross zero and
+//! make spurious solid within a quarter turn of the rotation test, which the held inflow
+//! prevents. The scenes keep the solid away from the boundary.
 
 use crate::assembly::{Assembler, CellContext, CellKernel};
 use crate::dofmap::{DofMap, Field, FieldKind};
@@ -445,9 +447,20 @@ pub fn reinitialise(
     Ok(report)
 }
 
+/// What the standalone transport does at inflow boundary nodes (u·n < 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Inflow {
+    /// φ held at its old value (a Dirichlet row).
+    #[default]
+    HoldOld,
+    /// Nothing imposed.
+    Free,
+}
+
 /// Options of the standalone transport.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TransportOptions {
+    pub inflow: Inflow,
     /// Step size k.
     pub step: f64,
     /// θ of the one-step scheme (½: Crank–Nicolson, the thesis' default; 1: backward Euler).
@@ -463,6 +476,7 @@ impl TransportOptions {
     /// Crank–Nicolson, Galerkin, no reinitialisation.
     pub fn crank_nicolson(step: f64) -> Self {
         Self {
+            inflow: Inflow::HoldOld,
             step,
             theta: 0.5,
             stabilisation: Stabilisation::Galerkin,
@@ -527,6 +541,44 @@ pub struct LevelSetTransport {
     u1: Vec<f64>,
     u2: Vec<f64>,
     factored: bool,
+    /// Boundary Q2 nodes with the sum of the outward unit normals of their boundary edges.
+    boundary_normals: Vec<(usize, [f64; 2])>,
+    /// Nodes held at inflow for the current velocity.
+    inflow_nodes: Vec<usize>,
+}
+
+/// Outward normals of the boundary edges, summed per Q2 node (vertices and midpoints).
+fn boundary_normals(mesh: &QuadMesh) -> Vec<(usize, [f64; 2])> {
+    let nv = mesh.vertices.len();
+    let mut cell_of_edge = vec![usize::MAX; mesh.edges.len()];
+    for (c, edges) in mesh.cell_edges.iter().enumerate() {
+        for &e in edges {
+            cell_of_edge[e] = c;
+        }
+    }
+    let mut sum: std::collections::BTreeMap<usize, [f64; 2]> = Default::default();
+    for (e, b) in mesh.edge_boundary.iter().enumerate() {
+        if b.is_none() || cell_of_edge[e] == usize::MAX {
+            continue;
+        }
+        let [a, bb] = mesh.edges[e];
+        let (pa, pb) = (mesh.vertices[a], mesh.vertices[bb]);
+        let d = [pb[0] - pa[0], pb[1] - pa[1]];
+        let len = d[0].hypot(d[1]);
+        let mut n = [d[1] / len, -d[0] / len];
+        // orient away from the centre of the cell that owns the edge
+        let centre = mesh.cell_geometry(cell_of_edge[e])[8];
+        let mid = [0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])];
+        if n[0] * (mid[0] - centre[0]) + n[1] * (mid[1] - centre[1]) < 0.0 {
+            n = [-n[0], -n[1]];
+        }
+        for node in [a, bb, nv + e] {
+            let s = sum.entry(node).or_insert([0.0; 2]);
+            s[0] += n[0];
+            s[1] += n[1];
+        }
+    }
+    sum.into_iter().collect()
 }
 
 impl LevelSetTransport {
@@ -550,6 +602,8 @@ impl LevelSetTransport {
             u1: vec![0.0; n],
             u2: vec![0.0; n],
             factored: false,
+            boundary_normals: boundary_normals(mesh),
+            inflow_nodes: Vec::new(),
         })
     }
 
@@ -566,8 +620,27 @@ impl LevelSetTransport {
             ));
         }
         self.options = options;
+        self.update_inflow();
         self.factored = false;
         Ok(())
+    }
+
+    /// The nodes held at inflow for the current velocity and options.
+    pub fn inflow_nodes(&self) -> &[usize] {
+        &self.inflow_nodes
+    }
+
+    fn update_inflow(&mut self) {
+        self.inflow_nodes = match self.options.inflow {
+            Inflow::Free => Vec::new(),
+            Inflow::HoldOld => self
+                .boundary_normals
+                .iter()
+                .filter(|(k, n)| self.u1[*k] * n[0] + self.u2[*k] * n[1] < 0.0)
+                .map(|(k, _)| *k)
+                .collect(),
+        };
+        self.assembler.set_constrained(&self.inflow_nodes);
     }
 
     /// The transporting velocity as Q2 nodal values (u₁, u₂ on `DofMap::q2_coords`); the
@@ -578,6 +651,7 @@ impl LevelSetTransport {
         check_len("velocity u2", n, u2.len())?;
         self.u1.copy_from_slice(u1);
         self.u2.copy_from_slice(u2);
+        self.update_inflow();
         self.factored = false;
         Ok(())
     }
@@ -893,6 +967,49 @@ mod tests {
         }
         let a1 = solid_moments(&mesh, &dofs, phi, q).area;
         assert!((a1 - a0).abs() / a0 < 1e-3, "area {a0} → {a1}");
+    }
+
+    /// With clipping the far field is flat (φ = band); without inflow data Galerkin ripples
+    /// at the inflow boundary cross zero and make spurious solid there (measured: a second
+    /// curve at (1, 0.93) after 24 of 96 steps at level 4); holding the inflow values keeps
+    /// one curve.
+    #[test]
+    fn held_inflow_keeps_clipping_free_of_spurious_curves() {
+        let count = |inflow: Inflow| {
+            let mesh = QuadMesh::square_pm1(4);
+            let dofs = DofMap::new(&mesh, &[(PHI, FieldKind::Q2)]);
+            let mut x = vec![0.0; dofs.n_dofs];
+            let disk = Disk {
+                centre: [0.4, 0.0],
+                radius: 0.25,
+            };
+            initialise(&dofs, &mut x, &[disk]).unwrap();
+            let omega = 2.0 * PI;
+            let u1: Vec<f64> = dofs.q2_coords.iter().map(|p| -omega * p[1]).collect();
+            let u2: Vec<f64> = dofs.q2_coords.iter().map(|p| omega * p[0]).collect();
+            let options = TransportOptions {
+                inflow,
+                reinitialisation: Reinitialisation::Clipping { band: 0.2 },
+                ..TransportOptions::crank_nicolson(1.0 / 96.0)
+            };
+            let mut t = LevelSetTransport::new(&mesh, options, default_solver()).unwrap();
+            t.set_velocity(&u1, &u2).unwrap();
+            // the rotation enters through half of the boundary
+            let nb = t.boundary_normals.len();
+            let held = t.inflow_nodes().len();
+            if inflow == Inflow::HoldOld {
+                assert!(held > nb / 3 && held < 2 * nb / 3, "{held} of {nb}");
+            }
+            for _ in 0..30 {
+                t.step(&mesh, &dofs, &mut x).unwrap();
+            }
+            interface_polylines(&mesh, &dofs, &x, 4).len()
+        };
+        assert_eq!(count(Inflow::HoldOld), 1);
+        assert!(
+            count(Inflow::Free) > 1,
+            "the free inflow boundary did not misbehave"
+        );
     }
 
     #[test]
