@@ -11,19 +11,23 @@ use crate::suites::{lu_crosscheck, Levels};
 pub type CliResult = Result<ExitCode, Box<dyn std::error::Error>>;
 
 /// The suites `eulerfsi verify` knows.
-pub const SUITES: [&str; 6] = [
+pub const SUITES: [&str; 9] = [
     "mms-stokes",
     "mms-ns",
     "lu-crosscheck",
     "theta-order",
     "dfg-2d1",
     "jacobian-check",
+    "levelset-area",
+    "area-table",
+    "shear-sweeps",
 ];
 
 /// `eulerfsi verify`: run one verification suite and print its table.
 #[derive(clap::Args, Debug, Clone)]
 pub struct VerifyArgs {
-    /// Suite name (mms-stokes, mms-ns, lu-crosscheck, theta-order, dfg-2d1).
+    /// Suite name (see `SUITES`: mms-stokes, mms-ns, lu-crosscheck, theta-order, dfg-2d1,
+    /// jacobian-check, levelset-area, area-table, shear-sweeps, …).
     pub suite: String,
     /// Refinement levels, `A..B` inclusive.
     #[arg(long)]
@@ -44,6 +48,10 @@ pub struct VerifyArgs {
     /// Print Newton residuals and per-level lines.
     #[arg(short, long)]
     pub verbose: bool,
+    /// Formulations of the elastic suites (area-table, shear-sweeps): comma-separated from
+    /// thesis, thesis-sharp, blended.
+    #[arg(long, value_delimiter = ',')]
+    pub formulation: Vec<String>,
 }
 
 /// Runs one suite by name with its defaults where `levels` is None.
@@ -69,6 +77,33 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
         "dfg-2d1" => {
             let levels = args.levels.unwrap_or(Levels { first: 1, last: 3 });
             crate::suites::dfg::run(levels, &args.solver, args.verbose)?
+        }
+        "area-table" => {
+            let cfg = crate::suites::area_table::AreaTableConfig {
+                levels: args.levels.unwrap_or(Levels { first: 3, last: 5 }),
+                solver: args.solver.clone(),
+                verbose: args.verbose,
+                ..Default::default()
+            };
+            let cfg = if args.formulation.is_empty() {
+                cfg
+            } else {
+                crate::suites::area_table::AreaTableConfig {
+                    formulations: args.formulation.clone(),
+                    ..cfg
+                }
+            };
+            crate::suites::area_table::run(&cfg)?
+        }
+        "shear-sweeps" => crate::suites::area_table::run_sweeps(
+            args.levels.map(|l| l.last).unwrap_or(4),
+            args.formulation.first().map_or("thesis", |f| f.as_str()),
+            &args.solver,
+            args.verbose,
+        )?,
+        "levelset-area" => {
+            let levels = args.levels.unwrap_or(Levels { first: 3, last: 6 });
+            crate::suites::level_set::run(levels, &args.solver, args.verbose)?
         }
         "theta-order" => {
             let mut c = crate::suites::theta_order::ThetaOrderConfig::default();
@@ -177,6 +212,7 @@ pub fn report(opts: &ReportArgs) -> CliResult {
             solver: opts.solver.clone(),
             quadrature: 3,
             verbose: opts.verbose,
+            formulation: Vec::new(),
         })?;
         if suite == "mms-stokes" {
             let speed = crate::suites::speed_against_ngsolve(&r)?;
@@ -280,10 +316,7 @@ pub fn export_matrix(level: usize, out: &Path, problem: &str) -> CliResult {
         std::fs::File::create(out).map_err(|e| format!("cannot write {}: {e}", out.display()))?,
     );
     writeln!(w, "%%MatrixMarket matrix coordinate real general")?;
-    writeln!(
-        w,
-        "% eulerfsi Jacobian of {problem}, level {level}"
-    )?;
+    writeln!(w, "% eulerfsi Jacobian of {problem}, level {level}")?;
     writeln!(w, "{} {} {}", a.n(), a.n(), a.nnz())?;
     let (cp, ri) = (a.pattern.col_ptr(), a.pattern.row_idx());
     for j in 0..a.n() {

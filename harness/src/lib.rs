@@ -12,6 +12,7 @@ pub mod compare;
 pub mod conventions;
 pub mod convergence;
 pub mod format;
+pub mod particle_plots;
 pub mod plots;
 pub mod report;
 pub mod results;

@@ -101,7 +101,12 @@ fn line_chart(
     reference: Option<(f64, &str)>,
 ) -> Result<String, String> {
     let pts = curves.iter().flat_map(|c| c.1.iter());
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for &(x, y) in pts {
         x0 = x0.min(x);
         x1 = x1.max(x);
@@ -157,7 +162,10 @@ fn line_chart(
         for (k, (label, points)) in curves.iter().enumerate() {
             let color = PALETTE[k % PALETTE.len()];
             chart
-                .draw_series(LineSeries::new(points.iter().copied(), color.stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    points.iter().copied(),
+                    color.stroke_width(2),
+                ))
                 .map_err(|e| e.to_string())?
                 .label(label.clone())
                 .legend(move |(x, y)| {
@@ -178,7 +186,10 @@ fn line_chart(
 }
 
 /// Interface curves on [−1, 1]² with equal axes; one colour per labelled group.
-fn interface_chart(title: &str, groups: &[(String, Vec<Vec<(f64, f64)>>)]) -> Result<String, String> {
+fn interface_chart(
+    title: &str,
+    groups: &[(String, Vec<Vec<(f64, f64)>>)],
+) -> Result<String, String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SQUARE).into_drawing_area();
@@ -225,7 +236,13 @@ fn interface_chart(title: &str, groups: &[(String, Vec<Vec<(f64, f64)>>)]) -> Re
     Ok(svg)
 }
 
-fn save(dir: &Path, name: String, svg: Result<String, String>, caption: String, out: &mut Vec<PlotFile>) -> io::Result<()> {
+fn save(
+    dir: &Path,
+    name: String,
+    svg: Result<String, String>,
+    caption: String,
+    out: &mut Vec<PlotFile>,
+) -> io::Result<()> {
     if let Ok(svg) = svg {
         std::fs::write(dir.join(&name), svg)?;
         out.push(PlotFile {
@@ -237,7 +254,11 @@ fn save(dir: &Path, name: String, svg: Result<String, String>, caption: String, 
 }
 
 /// The figures of `area-table` (and of the sweeps, `shear-sweeps`).
-pub fn write_particle_plots(result: &SuiteResult, dir: &Path, stem: &str) -> io::Result<Vec<PlotFile>> {
+pub fn write_particle_plots(
+    result: &SuiteResult,
+    dir: &Path,
+    stem: &str,
+) -> io::Result<Vec<PlotFile>> {
     let mut out = Vec::new();
     let exact = std::f64::consts::PI * 0.25;
     match result.suite.as_str() {
@@ -245,14 +266,26 @@ pub fn write_particle_plots(result: &SuiteResult, dir: &Path, stem: &str) -> io:
             save(
                 dir,
                 format!("{stem}-area.svg"),
-                line_chart("Solid area against time (thesis Fig. 26)", "t", "area", &series_curves(result, 1), Some((exact, "π/4"))),
+                line_chart(
+                    "Solid area against time (thesis Fig. 26)",
+                    "t",
+                    "area",
+                    &series_curves(result, 1),
+                    Some((exact, "π/4")),
+                ),
                 "Solid area against time per formulation and level".into(),
                 &mut out,
             )?;
             save(
                 dir,
                 format!("{stem}-area-loss.svg"),
-                line_chart("Area change against time, % (thesis Fig. 27)", "t", "(A − π/4)/(π/4) [%]", &series_curves(result, 2), Some((0.0, "exact"))),
+                line_chart(
+                    "Area change against time, % (thesis Fig. 27)",
+                    "t",
+                    "(A − π/4)/(π/4) [%]",
+                    &series_curves(result, 2),
+                    Some((0.0, "exact")),
+                ),
                 "Area change in % against time".into(),
                 &mut out,
             )?;
@@ -272,7 +305,8 @@ pub fn write_particle_plots(result: &SuiteResult, dir: &Path, stem: &str) -> io:
                 )?;
             }
             // overlay of the levels at t = 2, per formulation
-            let mut formulations: Vec<&str> = keys.iter().filter_map(|k| k.split("-L").next()).collect();
+            let mut formulations: Vec<&str> =
+                keys.iter().filter_map(|k| k.split("-L").next()).collect();
             formulations.dedup();
             for f in formulations {
                 let groups: Vec<(String, Vec<Vec<(f64, f64)>>)> = keys
@@ -303,7 +337,10 @@ pub fn write_particle_plots(result: &SuiteResult, dir: &Path, stem: &str) -> io:
                 save(
                     dir,
                     format!("{stem}-{param}.svg"),
-                    interface_chart(&format!("Interface at t = 2 for {param} (thesis Fig. {fig})"), &groups),
+                    interface_chart(
+                        &format!("Interface at t = 2 for {param} (thesis Fig. {fig})"),
+                        &groups,
+                    ),
                     format!("Interfaces at maximum stretch for the {param} sweep"),
                     &mut out,
                 )?;

@@ -241,6 +241,10 @@ pub fn write_plots(result: &SuiteResult, dir: &Path, stem: &str) -> io::Result<V
             out.push(PlotFile { file_name, caption });
         }
     }
+    // the elastic-particle suites' own figures (areas over time, interfaces)
+    out.extend(crate::particle_plots::write_particle_plots(
+        result, dir, stem,
+    )?);
     Ok(out)
 }
 

@@ -32,9 +32,12 @@
 //! ```text
 //!   R_v += G ∫ [θ S(Bⁿ⁺¹, φⁿ⁺¹) + (1 − θ) S(Bⁿ, φⁿ)] : ∇v                       (momentum)
 //!   R_C  = ∫ [(B − Bⁿ)/k + θ O(u, B) + (1 − θ) O(uⁿ, Bⁿ) + relax] : C             (B)
-//!   R_w  = ∫ [(φ − φⁿ)/k + θ u·∇φ + (1 − θ) uⁿ·∇φⁿ] w                             (φ)
 //!   O(u, B) = u·∇B − L B − B Lᵀ
 //! ```
+//!
+//! and, for `blended`, the rows of φ from the level-set transport kernel
+//! ([`crate::level_set::TransportKernel`], thesis eq. (3.2.1), with uⁿ⁺¹ the unknowns of
+//! this system), composed here rather than written twice.
 //!
 //! The momentum term is G ∇·S integrated by parts; the boundary integral vanishes because
 //! S = 0 on ∂Ω (thesis: B_h = 0 on ∂Ω_h, §2.5.1; blended: B = I on ∂Ω), and v = 0 on the
@@ -42,6 +45,7 @@
 //! it is analytic and the finite-difference one is its check (suite `jacobian-check`).
 
 use crate::assembly::{CellContext, CellKernel};
+use crate::level_set::TransportKernel;
 use crate::navier_stokes::{NavierStokes, NS_LOCAL};
 
 /// First local index of B₁₁ (B₁₂, B₂₂ follow, 9 each).
@@ -127,7 +131,6 @@ struct PointState {
     b: [f64; 3],
     grad_b: [[f64; 2]; 3],
     phi: f64,
-    grad_phi: [f64; 2],
 }
 
 fn point_state(x: &[f64], phi_basis: &[f64; 9], g: &[[f64; 2]; 9], with_phi: bool) -> PointState {
@@ -138,10 +141,10 @@ fn point_state(x: &[f64], phi_basis: &[f64; 9], g: &[[f64; 2]; 9], with_phi: boo
     for c in 0..3 {
         (b[c], grad_b[c]) = q2_field(x, B0 + 9 * c, phi_basis, g);
     }
-    let (phi, grad_phi) = if with_phi {
-        q2_field(x, PHI0, phi_basis, g)
+    let phi = if with_phi {
+        q2_field(x, PHI0, phi_basis, g).0
     } else {
-        (0.0, [0.0; 2])
+        0.0
     };
     PointState {
         u: [u1, u2],
@@ -149,7 +152,6 @@ fn point_state(x: &[f64], phi_basis: &[f64; 9], g: &[[f64; 2]; 9], with_phi: boo
         b,
         grad_b,
         phi,
-        grad_phi,
     }
 }
 
@@ -211,11 +213,23 @@ pub struct FluidSolid<'f> {
     /// G, the shear modulus of the neo-Hookean solid.
     pub shear_modulus: f64,
     pub formulation: Formulation,
-    /// 1/k for the B and φ equations.
+    /// 1/k for the B equation.
     pub inv_dt: f64,
+    /// The φ rows (`blended` only): the level-set transport with the velocity read from
+    /// this system's unknowns (local offsets 0 and 9), φ at local offset [`PHI0`].
+    pub transport: Option<TransportKernel<'f>>,
 }
 
 impl FluidSolid<'_> {
+    /// Local unknowns per cell of a formulation: 48, or 57 with φ.
+    pub fn local_len_of(formulation: Formulation) -> usize {
+        if formulation.couples_phi() {
+            PHI0 + 9
+        } else {
+            PHI0
+        }
+    }
+
     /// The solid stress S (as components) and its derivative with respect to φ.
     #[inline]
     fn stress(&self, s: &PointState) -> ([f64; 3], f64, [f64; 3]) {
@@ -236,11 +250,7 @@ impl FluidSolid<'_> {
 
 impl CellKernel for FluidSolid<'_> {
     fn local_len(&self) -> usize {
-        if self.formulation.couples_phi() {
-            PHI0 + 9
-        } else {
-            PHI0
-        }
+        Self::local_len_of(self.formulation)
     }
 
     fn evaluate(&self, ctx: &CellContext, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
@@ -300,13 +310,6 @@ impl CellKernel for FluidSolid<'_> {
                     + eta * o_old[c]
                     + relax_rate * fluid * b_minus_i[c];
             }
-            let phi_src = if with_phi {
-                self.inv_dt * (s.phi - so.phi)
-                    + theta * (s.u[0] * s.grad_phi[0] + s.u[1] * s.grad_phi[1])
-                    + eta * (so.u[0] * so.grad_phi[0] + so.u[1] * so.grad_phi[1])
-            } else {
-                0.0
-            };
             for a in 0..9 {
                 for i in 0..2 {
                     let mut v = 0.0;
@@ -317,9 +320,6 @@ impl CellKernel for FluidSolid<'_> {
                 }
                 for c in 0..3 {
                     r[B0 + 9 * c + a] += w * b_src[c] * ph[a];
-                }
-                if with_phi {
-                    r[PHI0 + a] += w * phi_src * ph[a];
                 }
             }
 
@@ -376,17 +376,11 @@ impl CellKernel for FluidSolid<'_> {
                         }
                     }
                 }
-                if with_phi {
-                    let row = (PHI0 + a) * n;
-                    let wa = w * ph[a];
-                    for b in 0..9 {
-                        out[row + PHI0 + b] += wa * (self.inv_dt * ph[b] + theta * adv[b]);
-                        for k in 0..2 {
-                            out[row + 9 * k + b] += wa * theta * ph[b] * s.grad_phi[k];
-                        }
-                    }
-                }
             }
+        }
+        if let Some(transport) = &self.transport {
+            debug_assert_eq!(transport.local_len, n);
+            transport.evaluate(ctx, x, r, jac);
         }
     }
 }
@@ -395,6 +389,7 @@ impl CellKernel for FluidSolid<'_> {
 mod tests {
     use super::*;
     use crate::geometry::CellGeometry;
+    use crate::level_set::{Stabilisation, Velocity};
     use crate::mesh::QuadMesh;
     use crate::navier_stokes::ViscousForm;
     use crate::quadrature::QuadratureRule;
@@ -422,6 +417,18 @@ mod tests {
                 shear_modulus: 4.0,
                 formulation,
                 inv_dt: 10.0,
+                transport: formulation.couples_phi().then_some(TransportKernel {
+                    local_len: PHI0 + 9,
+                    phi_local: PHI0,
+                    velocity: Velocity::Unknowns {
+                        u1_local: 0,
+                        u2_local: 9,
+                    },
+                    step: 0.1,
+                    theta: 0.5,
+                    stabilisation: Stabilisation::Supg { delta: 1.0 },
+                    penalty: Some(0.01),
+                }),
             };
             let n = kernel.local_len();
             let state = |s: usize| -> Vec<f64> {

@@ -13,8 +13,13 @@
 
 use crate::assembly::Assembler;
 use crate::dofmap::{DofMap, FieldKind};
-use crate::elastic::{FluidSolid, Formulation};
+use crate::elastic::{solid_heaviside, FluidSolid, Formulation, PHI0};
 use crate::flow::{shift_pressure_to_zero_mean, velocity_constraints, ConstrainedDof, FlowError};
+use crate::level_set::{
+    reinitialise, signed_distance_to_disks, Disk, LevelSetError, LevelSetTransport,
+    Reinitialisation, Stabilisation, TransportKernel, TransportOptions, Velocity, PHI,
+};
+use crate::linsolve::faer_lu::FaerLu;
 use crate::linsolve::LinearSolver;
 use crate::mesh::QuadMesh;
 use crate::navier_stokes::{NavierStokes, ViscousForm};
@@ -23,20 +28,19 @@ use crate::quadrature::QuadratureRule;
 use crate::time_scheme::TimeScheme;
 use crate::unsteady::{StepSystem, UnsteadyBc};
 
-/// An elastic disk of the initial state.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Disk {
-    pub centre: [f64; 2],
-    pub radius: f64,
+/// Why a fluid–elastic step failed.
+#[derive(Debug, thiserror::Error)]
+pub enum FluidSolidError {
+    #[error(transparent)]
+    Flow(#[from] FlowError),
+    #[error(transparent)]
+    LevelSet(#[from] LevelSetError),
 }
 
-/// The signed distance to a union of disks, φ = min_k (|x − c_k| − r_k): negative inside
-/// (thesis §3.1: φ = √(x² + y²) − r).
-pub fn disks_signed_distance(disks: &[Disk], x: [f64; 2]) -> f64 {
-    disks
-        .iter()
-        .map(|d| ((x[0] - d.centre[0]).powi(2) + (x[1] - d.centre[1]).powi(2)).sqrt() - d.radius)
-        .fold(f64::INFINITY, f64::min)
+impl From<crate::newton::NewtonError> for FluidSolidError {
+    fn from(e: crate::newton::NewtonError) -> Self {
+        FluidSolidError::Flow(FlowError::Newton(e))
+    }
 }
 
 /// Data for B on the boundary, B(x, t) as (B₁₁, B₁₂, B₂₂).
@@ -53,7 +57,7 @@ pub fn fluid_solid_fields(formulation: Formulation) -> Vec<(&'static str, FieldK
         ("B22", FieldKind::Q2),
     ];
     if formulation.couples_phi() {
-        f.push(("phi", FieldKind::Q2));
+        f.push((PHI, FieldKind::Q2));
     }
     f
 }
@@ -74,10 +78,18 @@ pub struct FluidSolidFlow<'a> {
     pub scheme: TimeScheme,
     pub quadrature: usize,
     pub newton: NewtonSettings,
+    /// Level-set transport (thesis eq. (3.2.1)): Galerkin or stabilised.
+    pub stabilisation: Stabilisation,
+    /// Reinitialisation after each step (thesis §3.3); `Implicit` acts inside the step.
+    pub reinitialisation: Reinitialisation,
+    /// Width ε of the initial transition of B from the solid's I to the fluid's value,
+    /// B = H_ε(φ) I + (1 − H_ε(φ)) B_fluid; 0: the thesis' sharp nodal jump.
+    pub initial_b_width: f64,
 }
 
 /// The state of a fluid–elastic run.
 pub struct FluidSolidState {
+    pub mesh: QuadMesh,
     pub assembler: Assembler,
     velocity_dirichlet: Vec<ConstrainedDof>,
     /// Q2 nodes on ∂Ω, where B is fixed.
@@ -87,12 +99,16 @@ pub struct FluidSolidState {
     pub x: Vec<f64>,
     /// φ at the Q2 nodes for the `thesis` formulation (empty for `blended`, where φ is in x).
     pub phi_passive: Vec<f64>,
+    /// The φ-only dof map of `phi_passive` and its transport (`thesis` only).
+    passive: Option<(DofMap, LevelSetTransport)>,
     pub t: f64,
     pub steps: usize,
     pub newton_iterations: usize,
     pub assemble_s: f64,
     pub factor_s: f64,
     pub solve_s: f64,
+    /// Time in the level-set transport and reinitialisation (`thesis`: a separate solve).
+    pub level_set_s: f64,
 }
 
 impl FluidSolidState {
@@ -107,7 +123,7 @@ impl FluidSolidState {
 
     /// φ at the Q2 nodes.
     pub fn phi(&self) -> &[f64] {
-        match self.dofs().field("phi") {
+        match self.dofs().field(PHI) {
             Some(f) => &self.x[f.offset..f.offset + f.len],
             None => &self.phi_passive,
         }
@@ -115,7 +131,7 @@ impl FluidSolidState {
 
     /// The values of Q2 field `name` at the Q2 nodes.
     pub fn q2_field(&self, name: &str) -> Option<&[f64]> {
-        if name == "phi" {
+        if name == PHI {
             return Some(self.phi());
         }
         let f = self.dofs().field(name)?;
@@ -135,13 +151,16 @@ impl<'a> FluidSolidFlow<'a> {
     /// Dof map, pattern and constraints; the initial state at rest with φ the signed
     /// distance to the disks and B = I in the solid (φ < 0 at the node) and the fluid's
     /// value elsewhere.
-    pub fn start(&self, mesh: &QuadMesh, t0: f64) -> Result<FluidSolidState, FlowError> {
+    pub fn start(&self, mesh: &QuadMesh, t0: f64) -> Result<FluidSolidState, FluidSolidError> {
+        if self.disks.is_empty() {
+            return Err(LevelSetError::Parameter("the scene has no solid disk".into()).into());
+        }
         let dofs = DofMap::new(mesh, &fluid_solid_fields(self.formulation));
         let n_q2 = dofs.n_q2_nodes;
         let phi0: Vec<f64> = dofs
             .q2_coords
             .iter()
-            .map(|&p| disks_signed_distance(&self.disks, p))
+            .map(|&p| signed_distance_to_disks(p, &self.disks))
             .collect();
         let mut x = vec![0.0; dofs.n_dofs];
         let b_off: Vec<usize> = ["B11", "B12", "B22"]
@@ -150,20 +169,33 @@ impl<'a> FluidSolidFlow<'a> {
             .collect();
         let fluid = self.fluid_b();
         for node in 0..n_q2 {
-            let b = if phi0[node] < 0.0 {
-                [1.0, 0.0, 1.0]
+            // the solid fraction at the node: sharp (thesis) or smoothed over ε
+            let h = if self.initial_b_width > 0.0 {
+                solid_heaviside(phi0[node], self.initial_b_width).0
+            } else if phi0[node] < 0.0 {
+                1.0
             } else {
-                fluid
+                0.0
             };
+            let solid = [1.0, 0.0, 1.0];
             for c in 0..3 {
-                x[b_off[c] + node] = b[c];
+                x[b_off[c] + node] = h * solid[c] + (1.0 - h) * fluid[c];
             }
         }
-        let phi_passive = if let Some(f) = dofs.field("phi") {
+        let (phi_passive, passive) = if let Some(f) = dofs.field(PHI) {
             x[f.offset..f.offset + n_q2].copy_from_slice(&phi0);
-            Vec::new()
+            (Vec::new(), None)
         } else {
-            phi0
+            let options = TransportOptions {
+                stabilisation: self.stabilisation,
+                reinitialisation: self.reinitialisation,
+                ..TransportOptions::crank_nicolson(1.0)
+            };
+            let transport = LevelSetTransport::new(mesh, options, Box::new(FaerLu::new()))?;
+            (
+                phi0,
+                Some((DofMap::new(mesh, &[(PHI, FieldKind::Q2)]), transport)),
+            )
         };
 
         let names: Vec<&str> = self.boundary.iter().map(|(n, _)| *n).collect();
@@ -189,18 +221,21 @@ impl<'a> FluidSolidFlow<'a> {
             Assembler::new(mesh, dofs, QuadratureRule::gauss_square(self.quadrature));
         assembler.set_constrained(&constrained);
         let mut state = FluidSolidState {
+            mesh: mesh.clone(),
             assembler,
             velocity_dirichlet: vc.dofs,
             b_nodes,
             pinned_pressure: vc.all_dirichlet,
             x,
             phi_passive,
+            passive,
             t: t0,
             steps: 0,
             newton_iterations: 0,
             assemble_s: 0.0,
             factor_s: 0.0,
             solve_s: 0.0,
+            level_set_s: 0.0,
         };
         self.apply_dirichlet(&mut state, t0);
         Ok(state)
@@ -231,6 +266,11 @@ impl<'a> FluidSolidFlow<'a> {
 
     /// The cell kernel of a θ sub-step of size `k`.
     pub fn kernel(&self, k: f64, theta: f64) -> FluidSolid<'static> {
+        let n = FluidSolid::local_len_of(self.formulation);
+        let penalty = match self.reinitialisation {
+            Reinitialisation::Implicit { lambda } => Some(lambda),
+            _ => None,
+        };
         FluidSolid {
             flow: NavierStokes {
                 theta,
@@ -240,19 +280,31 @@ impl<'a> FluidSolidFlow<'a> {
             shear_modulus: self.shear_modulus,
             formulation: self.formulation,
             inv_dt: 1.0 / k,
+            transport: self.formulation.couples_phi().then_some(TransportKernel {
+                local_len: n,
+                phi_local: PHI0,
+                velocity: Velocity::Unknowns {
+                    u1_local: 0,
+                    u2_local: 9,
+                },
+                step: k,
+                theta,
+                stabilisation: self.stabilisation,
+                penalty,
+            }),
         }
     }
 
-    /// Advances `state` by one macro step of size `k` (all sub-steps of the scheme).
-    /// `transport` advances the passive φ of the `thesis` formulation over each sub-step,
-    /// given (uⁿ, uⁿ⁺¹, k, θ) as the full Newton vectors; it is not called for `blended`.
+    /// Advances `state` by one macro step of size `k` (all sub-steps of the scheme): the
+    /// Newton solve of the coupled system, then for `thesis` the transport of the passive φ
+    /// with the sub-step's mean velocity ½(uⁿ + uⁿ⁺¹) (second order, like the θ = ½ step),
+    /// then the reinitialisation.
     pub fn step(
         &self,
         state: &mut FluidSolidState,
         k: f64,
         solver: &mut dyn LinearSolver,
-        transport: &mut dyn FnMut(&Assembler, &[f64], &[f64], f64, f64, &mut Vec<f64>),
-    ) -> Result<Vec<NewtonReport>, FlowError> {
+    ) -> Result<Vec<NewtonReport>, FluidSolidError> {
         let mut reports = Vec::new();
         for (ki, theta) in self.scheme.substeps(k) {
             let t_new = state.t + ki;
@@ -268,16 +320,32 @@ impl<'a> FluidSolidFlow<'a> {
             if state.pinned_pressure {
                 shift_pressure_to_zero_mean(&state.assembler, &mut state.x);
             }
-            if !self.formulation.couples_phi() {
-                transport(
-                    &state.assembler,
-                    &old,
-                    &state.x,
-                    ki,
+            let started = std::time::Instant::now();
+            if let Some((phi_dofs, transport)) = state.passive.as_mut() {
+                let dofs = &state.assembler.dofs;
+                let (o1, o2) = (dofs.fields[0].offset, dofs.fields[1].offset);
+                let n = dofs.n_q2_nodes;
+                let mean = |o: usize| -> Vec<f64> {
+                    (0..n)
+                        .map(|i| 0.5 * (old[o + i] + state.x[o + i]))
+                        .collect()
+                };
+                transport.set_velocity(&mean(o1), &mean(o2))?;
+                transport.set_options(TransportOptions {
+                    step: ki,
                     theta,
-                    &mut state.phi_passive,
-                );
+                    ..*transport.options()
+                })?;
+                transport.step(&state.mesh, phi_dofs, &mut state.phi_passive)?;
+            } else {
+                reinitialise(
+                    &state.mesh,
+                    &state.assembler.dofs,
+                    &mut state.x,
+                    self.reinitialisation,
+                )?;
             }
+            state.level_set_s += started.elapsed().as_secs_f64();
             state.t = t_new;
             state.newton_iterations += rep.iterations;
             state.assemble_s += rep.assemble_s;
@@ -333,6 +401,9 @@ mod tests {
                 scheme: TimeScheme::CrankNicolson,
                 quadrature: 3,
                 newton: NewtonSettings::default(),
+                stabilisation: Stabilisation::Galerkin,
+                reinitialisation: Reinitialisation::None,
+                initial_b_width: 0.0,
             };
             let mut state = problem.start(&mesh, 0.0).unwrap();
             // the initial velocity is the shear itself
@@ -343,9 +414,7 @@ mod tests {
             let mut lu = FaerLu::new();
             let k = 0.1;
             for _ in 0..10 {
-                problem
-                    .step(&mut state, k, &mut lu, &mut |_, _, _, _, _, _| {})
-                    .unwrap();
+                problem.step(&mut state, k, &mut lu).unwrap();
             }
             let b = exact_b([0.0, 0.0], state.t);
             let mut max_err: f64 = 0.0;

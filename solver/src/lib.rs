@@ -25,6 +25,8 @@ pub mod forces;
 pub mod geometries;
 pub mod geometry;
 pub mod gmsh;
+pub mod interface;
+pub mod level_set;
 pub mod linsolve;
 pub mod mesh;
 pub mod navier_stokes;

@@ -207,16 +207,12 @@ pub fn run(cfg: &AreaTableConfig) -> Result<SuiteResult, HarnessError> {
     let thesis_level = |level: usize| {
         thesis["levels"]
             .as_array()
-            .and_then(|a| {
-                a.iter()
-                    .find(|r| r["level"].as_u64() == Some(level as u64))
-            })
+            .and_then(|a| a.iter().find(|r| r["level"].as_u64() == Some(level as u64)))
             .cloned()
     };
     let mut result = SuiteResult::new("area-table");
-    let total_steps: usize = cfg.levels.iter().count()
-        * cfg.formulations.len()
-        * (cfg.t_end / 0.1).round() as usize;
+    let total_steps: usize =
+        cfg.levels.iter().count() * cfg.formulations.len() * (cfg.t_end / 0.1).round() as usize;
     let pb = super::progress(total_steps, "area-table");
     let mut series = serde_json::Map::new();
     let mut interfaces = serde_json::Map::new();
@@ -250,7 +246,10 @@ pub fn run(cfg: &AreaTableConfig) -> Result<SuiteResult, HarnessError> {
                 row.insert(format!("err_{tk}_pct"), json!(err_pct));
                 if let Some(th) = &th {
                     let th_err = th[format!("err_{tk}_pct")].as_f64().unwrap_or(f64::NAN);
-                    row.insert(format!("thesis_area_{tk}"), th[format!("area_{tk}")].clone());
+                    row.insert(
+                        format!("thesis_area_{tk}"),
+                        th[format!("area_{tk}")].clone(),
+                    );
                     row.insert(format!("thesis_err_{tk}_pct"), json!(th_err));
                     if !(err_pct < th_err) {
                         all_below = false;
@@ -341,7 +340,16 @@ pub fn run(cfg: &AreaTableConfig) -> Result<SuiteResult, HarnessError> {
     m.insert("group_column".into(), json!("formulation"));
     m.insert(
         "series_columns".into(),
-        json!(["t", "area", "area_err_pct", "cx", "cy", "taylor_d", "radius_dev", "newton"]),
+        json!([
+            "t",
+            "area",
+            "area_err_pct",
+            "cx",
+            "cy",
+            "taylor_d",
+            "radius_dev",
+            "newton"
+        ]),
     );
     m.insert("series".into(), Value::Object(series));
     m.insert("interfaces".into(), Value::Object(interfaces));

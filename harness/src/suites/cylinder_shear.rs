@@ -7,7 +7,8 @@
 //! released", our reading, SPEC §4); left and right are do-nothing. Initial state at rest.
 
 use eulerfsi::elastic::Formulation;
-use eulerfsi::fluid_solid::{Disk, FluidSolidFlow, FluidSolidState};
+use eulerfsi::fluid_solid::{FluidSolidFlow, FluidSolidState};
+use eulerfsi::level_set::{Disk, Reinitialisation, Stabilisation};
 use eulerfsi::linsolve::LinearSolver;
 use eulerfsi::mesh::QuadMesh;
 use eulerfsi::navier_stokes::ViscousForm;
@@ -33,7 +34,14 @@ pub struct CylinderShearConfig {
     pub radius: f64,
     /// Width of the smoothed Heaviside of `blended` in cells (ε = width·h).
     pub epsilon_cells: f64,
+    /// Width of the initial B transition in cells for `thesis` (`thesis-sharp`: 0, the
+    /// nodal jump from I to 0, which at level 3 makes Newton fail at t ≈ 4 when the
+    /// Galerkin B oscillates at the interface).
+    pub initial_b_cells: f64,
     pub solver: String,
+    /// Level-set transport and reinitialisation (thesis ch. 3).
+    pub stabilisation: Stabilisation,
+    pub reinitialisation: Reinitialisation,
     pub verbose: bool,
 }
 
@@ -50,7 +58,10 @@ impl Default for CylinderShearConfig {
             wall_speed: 0.5,
             radius: 0.5,
             epsilon_cells: 1.5,
+            initial_b_cells: 1.5,
             solver: "faer+sc".into(),
+            stabilisation: Stabilisation::Galerkin,
+            reinitialisation: Reinitialisation::None,
             verbose: false,
         }
     }
@@ -73,8 +84,13 @@ impl CylinderShear {
     pub fn new(cfg: &CylinderShearConfig) -> Result<Self, HarnessError> {
         let mesh = QuadMesh::square_pm1(cfg.level);
         let h = 2.0 / (1usize << cfg.level) as f64;
+        let mut initial_b_cells = cfg.initial_b_cells;
         let formulation = match cfg.formulation.as_str() {
             "thesis" => Formulation::Thesis,
+            "thesis-sharp" => {
+                initial_b_cells = 0.0;
+                Formulation::Thesis
+            }
             "blended" => Formulation::Blended {
                 epsilon: cfg.epsilon_cells * h,
                 // B relaxes to I in the fluid within about one step (module doc of
@@ -83,7 +99,7 @@ impl CylinderShear {
             },
             other => {
                 return Err(HarnessError::Other(format!(
-                    "unknown formulation `{other}`; expected thesis or blended"
+                    "unknown formulation `{other}`; expected thesis, thesis-sharp or blended"
                 )))
             }
         };
@@ -98,8 +114,10 @@ impl CylinderShear {
                 }
             })
         };
+        let mut cfg = cfg.clone();
+        cfg.initial_b_cells = initial_b_cells;
         Ok(Self {
-            cfg: cfg.clone(),
+            cfg,
             mesh,
             h,
             formulation,
@@ -133,21 +151,19 @@ impl CylinderShear {
                 verbose: self.cfg.verbose,
                 ..NewtonSettings::default()
             },
+            stabilisation: self.cfg.stabilisation,
+            reinitialisation: self.cfg.reinitialisation,
+            initial_b_width: self.cfg.initial_b_cells * self.h,
         }
     }
 
-    /// One time step of Δt, with the level-set transport of the `thesis` formulation.
+    /// One time step of Δt (flow, B, then φ and its reinitialisation).
     pub fn step(
         &self,
         problem: &FluidSolidFlow,
         state: &mut FluidSolidState,
         solver: &mut dyn LinearSolver,
     ) -> Result<Vec<NewtonReport>, HarnessError> {
-        Ok(problem.step(
-            state,
-            self.cfg.dt,
-            solver,
-            &mut |_asm, _old, _new, _k, _theta, _phi| {},
-        )?)
+        Ok(problem.step(state, self.cfg.dt, solver)?)
     }
 }

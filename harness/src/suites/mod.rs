@@ -1,8 +1,10 @@
 //! The verification suites of `eulerfsi verify` (SPEC §5).
 
+pub mod area_table;
 pub mod cylinder_shear;
 pub mod dfg;
 pub mod jacobian_check;
+pub mod level_set;
 pub mod lu_crosscheck;
 pub mod manufactured;
 pub mod mms;
@@ -58,6 +60,8 @@ pub enum HarnessError {
     Flow(#[from] FlowError),
     #[error(transparent)]
     Linear(#[from] LinearSolverError),
+    #[error(transparent)]
+    FluidSolid(#[from] eulerfsi::fluid_solid::FluidSolidError),
     #[error("{0}")]
     Other(String),
 }
