@@ -11,18 +11,19 @@ use crate::suites::{lu_crosscheck, Levels};
 pub type CliResult = Result<ExitCode, Box<dyn std::error::Error>>;
 
 /// The suites `eulerfsi verify` knows.
-pub const SUITES: [&str; 5] = [
+pub const SUITES: [&str; 6] = [
     "mms-stokes",
     "mms-ns",
     "lu-crosscheck",
     "theta-order",
     "dfg-2d1",
+    "dfg-2d2",
 ];
 
 /// `eulerfsi verify`: run one verification suite and print its table.
 #[derive(clap::Args, Debug, Clone)]
 pub struct VerifyArgs {
-    /// Suite name (mms-stokes, mms-ns, lu-crosscheck, theta-order, dfg-2d1).
+    /// Suite name (mms-stokes, mms-ns, lu-crosscheck, theta-order, dfg-2d1, dfg-2d2).
     pub suite: String,
     /// Refinement levels, `A..B` inclusive.
     #[arg(long)]
@@ -43,6 +44,13 @@ pub struct VerifyArgs {
     /// Print Newton residuals and per-level lines.
     #[arg(short, long)]
     pub verbose: bool,
+    /// Time step of the unsteady suites (dfg-2d2).
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// Newton keeps the factorisation while ‖R‖ contracts by this factor per step (dfg-2d1,
+    /// dfg-2d2); 0 = exact Newton. Default: the suite's own.
+    #[arg(long)]
+    pub jacobian_reuse: Option<f64>,
 }
 
 /// Runs one suite by name with its defaults where `levels` is None.
@@ -67,7 +75,18 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
         }
         "dfg-2d1" => {
             let levels = args.levels.unwrap_or(Levels { first: 1, last: 3 });
-            crate::suites::dfg::run(levels, &args.solver, args.verbose)?
+            let reuse = args.jacobian_reuse.filter(|r| *r > 0.0);
+            crate::suites::dfg::run(levels, &args.solver, reuse, args.verbose)?
+        }
+        "dfg-2d2" => {
+            let levels = args.levels.unwrap_or(Levels { first: 2, last: 2 });
+            let reuse = match args.jacobian_reuse {
+                Some(r) if r > 0.0 => Some(r),
+                Some(_) => None,
+                None => Some(0.3),
+            };
+            let dt = args.dt.unwrap_or(crate::suites::dfg_2d2::DEFAULT_DT);
+            crate::suites::dfg_2d2::run(levels, dt, &args.solver, reuse, args.verbose)?
         }
         "theta-order" => {
             let mut c = crate::suites::theta_order::ThetaOrderConfig::default();
@@ -173,6 +192,8 @@ pub fn report(opts: &ReportArgs) -> CliResult {
             solver: opts.solver.clone(),
             quadrature: 3,
             verbose: opts.verbose,
+            dt: None,
+            jacobian_reuse: None,
         })?;
         if suite == "mms-stokes" {
             let speed = crate::suites::speed_against_ngsolve(&r)?;

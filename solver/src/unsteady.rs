@@ -12,7 +12,7 @@ use crate::flow::{
 use crate::linsolve::LinearSolver;
 use crate::mesh::QuadMesh;
 use crate::navier_stokes::{NavierStokes, ViscousForm};
-use crate::newton::{self, NewtonReport, NewtonSettings, NonlinearSystem};
+use crate::newton::{self, JacobianCache, NewtonReport, NewtonSettings, NonlinearSystem};
 use crate::quadrature::QuadratureRule;
 use crate::sparse::CscMatrix;
 use crate::time_scheme::TimeScheme;
@@ -47,6 +47,13 @@ pub struct UnsteadyState {
     pub t: f64,
     pub steps: usize,
     pub newton_iterations: usize,
+    /// Whether the solver passed to [`UnsteadyFlow::step`] holds a factorisation that the
+    /// next Newton solve may reuse (with `NewtonSettings::jacobian` = `WhileContracting`).
+    /// Always pass the same solver to `step` for one state.
+    pub jacobian: JacobianCache,
+    /// (kᵢ, θᵢ) of the operator whose Jacobian `jacobian` refers to: the cache is dropped
+    /// when the step size or θ changes (e.g. between Fractional-Step-θ sub-steps).
+    operator: Option<(f64, f64)>,
     pub assemble_s: f64,
     pub factor_s: f64,
     pub solve_s: f64,
@@ -120,6 +127,8 @@ impl<'a> UnsteadyFlow<'a> {
             t: t0,
             steps: 0,
             newton_iterations: 0,
+            jacobian: JacobianCache::new(),
+            operator: None,
             assemble_s: 0.0,
             factor_s: 0.0,
             solve_s: 0.0,
@@ -166,7 +175,17 @@ impl<'a> UnsteadyFlow<'a> {
                 kernel: &kernel,
                 old: &old,
             };
-            let rep = newton::solve(&mut system, &mut state.x, solver, &self.newton)?;
+            if state.operator != Some((ki, theta)) {
+                state.jacobian.invalidate();
+                state.operator = Some((ki, theta));
+            }
+            let rep = newton::solve_with_cache(
+                &mut system,
+                &mut state.x,
+                solver,
+                &self.newton,
+                &mut state.jacobian,
+            )?;
             if state.pinned_pressure {
                 shift_pressure_to_zero_mean(&state.assembler, &mut state.x);
             }

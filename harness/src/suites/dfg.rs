@@ -16,7 +16,7 @@ use eulerfsi::flow::{SteadyFlow, VelocityBc};
 use eulerfsi::forces::{force_coefficients, volume_force};
 use eulerfsi::geometries::dfg_channel;
 use eulerfsi::navier_stokes::ViscousForm;
-use eulerfsi::newton::NewtonSettings;
+use eulerfsi::newton::{JacobianUpdate, NewtonSettings};
 use eulerfsi::probe;
 use serde_json::json;
 
@@ -42,13 +42,20 @@ pub struct DfgValues {
     pub cl: f64,
     pub dp: f64,
     pub newton_iters: usize,
+    pub factorisations: usize,
     pub wall_s: f64,
     pub assemble_s: f64,
     pub factor_s: f64,
     pub solve_s: f64,
 }
 
-pub fn solve_level(level: usize, solver: &str, verbose: bool) -> Result<DfgValues, HarnessError> {
+/// One level of 2D-1; `reuse`: ρ of the Newton Jacobian reuse (None: exact Newton).
+pub fn solve_level(
+    level: usize,
+    solver: &str,
+    reuse: Option<f64>,
+    verbose: bool,
+) -> Result<DfgValues, HarnessError> {
     let t = Instant::now();
     let mesh = dfg_channel()
         .map_err(|e| HarnessError::Other(format!("DFG coarse mesh: {e}")))?
@@ -68,6 +75,10 @@ pub fn solve_level(level: usize, solver: &str, verbose: bool) -> Result<DfgValue
         newton: NewtonSettings {
             verbose,
             abs_tol: 1e-11,
+            jacobian: match reuse {
+                Some(contraction) => JacobianUpdate::WhileContracting { contraction },
+                None => JacobianUpdate::EveryStep,
+            },
             ..NewtonSettings::default()
         },
     };
@@ -93,6 +104,7 @@ pub fn solve_level(level: usize, solver: &str, verbose: bool) -> Result<DfgValue
         cl,
         dp,
         newton_iters: newton.iterations,
+        factorisations: newton.factorisations,
         wall_s: t.elapsed().as_secs_f64(),
         assemble_s: newton.assemble_s + disc.setup_s,
         factor_s: newton.factor_s,
@@ -100,7 +112,12 @@ pub fn solve_level(level: usize, solver: &str, verbose: bool) -> Result<DfgValue
     })
 }
 
-pub fn run(levels: Levels, solver: &str, verbose: bool) -> Result<SuiteResult, HarnessError> {
+pub fn run(
+    levels: Levels,
+    solver: &str,
+    reuse: Option<f64>,
+    verbose: bool,
+) -> Result<SuiteResult, HarnessError> {
     let refv = reference("dfg-2d1.json")?;
     let (cd_ref, cl_ref, dp_ref) = (
         refv["cd"].as_f64().unwrap_or(f64::NAN),
@@ -112,7 +129,7 @@ pub fn run(levels: Levels, solver: &str, verbose: bool) -> Result<SuiteResult, H
     let mut best: Option<(usize, f64)> = None;
     for level in levels.iter() {
         pb.set_message(format!("level {level}"));
-        let v = solve_level(level, solver, verbose)?;
+        let v = solve_level(level, solver, reuse, verbose)?;
         let (ecd, ecl, edp) = (
             ((v.cd - cd_ref) / cd_ref).abs(),
             ((v.cl - cl_ref) / cl_ref).abs(),
@@ -129,6 +146,7 @@ pub fn run(levels: Levels, solver: &str, verbose: bool) -> Result<SuiteResult, H
         row.insert("err_cl".into(), json!(ecl));
         row.insert("err_dp".into(), json!(edp));
         row.insert("newton_iters".into(), json!(v.newton_iters));
+        row.insert("factorisations".into(), json!(v.factorisations));
         row.insert("wall_s".into(), json!(v.wall_s));
         row.insert("assemble_s".into(), json!(v.assemble_s));
         row.insert("factor_s".into(), json!(v.factor_s));

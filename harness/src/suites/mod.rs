@@ -1,6 +1,7 @@
 //! The verification suites of `eulerfsi verify` (SPEC §5).
 
 pub mod dfg;
+pub mod dfg_2d2;
 pub mod lu_crosscheck;
 pub mod manufactured;
 pub mod mms;

@@ -1,0 +1,505 @@
+//! Suite `dfg-2d2` (SPEC §5, issue #3): the DFG "flow around a cylinder" benchmark 2D-2
+//! (Schäfer & Turek 1996), Re = 100, periodic vortex shedding.
+//!
+//! The geometry and the boundary conditions are those of 2D-1 ([`super::dfg`]) with
+//! U_max = 1.5 (Ū = 2U_max/3 = 1, Re = Ū D/ν = 100). Time stepping: Crank–Nicolson (second
+//! order, the thesis' default) with the monolithic Newton per step, reusing the factorisation
+//! across steps while the residual contracts ([`JacobianUpdate::WhileContracting`]).
+//!
+//! Start-up: the flow starts from the steady (symmetric, unstable) Re = 100 solution, and
+//! for t < T_KICK the cylinder turns with angular speed ω(t) = Ω sin(π t / T_KICK), an
+//! antisymmetric disturbance that sets off the shedding within a few periods instead of the
+//! many time units the round-off asymmetry needs. After T_KICK the boundary data are the
+//! benchmark's; the run continues until successive C_L periods agree (see
+//! [`PeriodMonitor`]), and the values come from the last full period only, so the start-up
+//! does not enter them.
+//!
+//! Forces: the volume formulation with the θ-step residual, which is consistent at the
+//! middle of the step (see `eulerfsi::forces`). C = 2F/(ρ Ū² D), D = 0.1. The maxima per
+//! period are refined by the parabola through the largest sample and its neighbours (plain
+//! sampling underestimates a maximum by O(Δt²)); the period is the time between upward zero
+//! crossings of C_L, linearly interpolated; St = D f / Ū.
+
+use std::time::Instant;
+
+use eulerfsi::flow::{SteadyFlow, VelocityBc};
+use eulerfsi::forces::{force_coefficients, volume_force};
+use eulerfsi::geometries::dfg_channel;
+use eulerfsi::navier_stokes::{NavierStokes, ViscousForm};
+use eulerfsi::newton::{JacobianUpdate, NewtonSettings};
+use eulerfsi::time_scheme::TimeScheme;
+use eulerfsi::unsteady::{UnsteadyBc, UnsteadyFlow};
+use serde_json::json;
+
+use super::{make_solver, reference, HarnessError, Levels};
+use crate::results::{Row, SuiteResult};
+
+const H: f64 = 0.41;
+const U_MAX: f64 = 1.5;
+const U_MEAN: f64 = 1.0;
+const NU: f64 = 1e-3;
+const DIAMETER: f64 = 0.1;
+const CENTRE: [f64; 2] = [0.2, 0.2];
+/// The suite's default time step.
+pub const DEFAULT_DT: f64 = 0.01;
+/// Length of the start-up disturbance (about one shedding period).
+const T_KICK: f64 = 0.3;
+/// Peak angular speed of the disturbance: surface speed Ω r = Ū.
+const OMEGA: f64 = U_MEAN / (0.5 * DIAMETER);
+
+fn inflow(p: [f64; 2], _t: f64) -> [f64; 2] {
+    [4.0 * U_MAX * p[1] * (H - p[1]) / (H * H), 0.0]
+}
+
+fn no_slip(_: [f64; 2], _t: f64) -> [f64; 2] {
+    [0.0, 0.0]
+}
+
+/// The cylinder at rest, or turning during the start-up.
+fn cylinder(p: [f64; 2], t: f64) -> [f64; 2] {
+    if t >= T_KICK {
+        return [0.0, 0.0];
+    }
+    let w = OMEGA * (std::f64::consts::PI * t / T_KICK).sin();
+    [-w * (p[1] - CENTRE[1]), w * (p[0] - CENTRE[0])]
+}
+
+/// What one level's run is.
+#[derive(Debug, Clone)]
+pub struct ShedConfig {
+    pub level: usize,
+    pub dt: f64,
+    /// Give up (and report the last periods found) at this time.
+    pub t_max: f64,
+    /// Stop when the last two periods agree to this relative difference (C_L,max, C_D,max,
+    /// period).
+    pub periodic_tol: f64,
+    pub solver: String,
+    /// ρ of the Jacobian reuse; None: exact Newton every step.
+    pub reuse: Option<f64>,
+    pub verbose: bool,
+}
+
+impl ShedConfig {
+    pub fn new(level: usize, dt: f64) -> Self {
+        Self {
+            level,
+            dt,
+            t_max: 20.0,
+            periodic_tol: 1e-3,
+            solver: "faer+sc".into(),
+            reuse: Some(0.3),
+            verbose: false,
+        }
+    }
+}
+
+/// One period of C_L (between upward zero crossings) and the maxima in it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Period {
+    pub start: f64,
+    pub length: f64,
+    pub cl_max: f64,
+    pub cd_max: f64,
+}
+
+/// Splits the force history into C_L periods as it comes in.
+#[derive(Debug, Default)]
+pub struct PeriodMonitor {
+    samples: Vec<(f64, f64, f64)>,
+    last_crossing: Option<(f64, usize)>,
+    pub periods: Vec<Period>,
+}
+
+/// The vertex value of the parabola through three equally spaced samples (b the largest).
+fn parabolic_peak(a: f64, b: f64, c: f64) -> f64 {
+    let curv = a - 2.0 * b + c;
+    if curv >= 0.0 {
+        return b;
+    }
+    let s = 0.5 * (a - c) / curv;
+    b - 0.25 * (a - c) * s
+}
+
+fn peak(values: &[f64]) -> f64 {
+    let (i, &m) = values
+        .iter()
+        .enumerate()
+        .max_by(|x, y| x.1.total_cmp(y.1))
+        .expect("a period has samples");
+    if i == 0 || i + 1 == values.len() {
+        m
+    } else {
+        parabolic_peak(values[i - 1], m, values[i + 1])
+    }
+}
+
+impl PeriodMonitor {
+    /// Adds the sample (t, C_D, C_L); returns a period when one was completed.
+    pub fn push(&mut self, t: f64, cd: f64, cl: f64) -> Option<Period> {
+        let mut done = None;
+        if let Some(&(t0, _, cl0)) = self.samples.last() {
+            if cl0 < 0.0 && cl >= 0.0 {
+                let crossing = t0 + (t - t0) * (-cl0) / (cl - cl0);
+                let idx = self.samples.len();
+                if let Some((start, first)) = self.last_crossing {
+                    // the period's samples plus one on each side for the parabolas
+                    let lo = first.saturating_sub(1);
+                    let window: Vec<_> = self.samples[lo..]
+                        .iter()
+                        .copied()
+                        .chain([(t, cd, cl)])
+                        .collect();
+                    let cls: Vec<f64> = window.iter().map(|s| s.2).collect();
+                    let cds: Vec<f64> = window.iter().map(|s| s.1).collect();
+                    let p = Period {
+                        start,
+                        length: crossing - start,
+                        cl_max: peak(&cls),
+                        cd_max: peak(&cds),
+                    };
+                    self.periods.push(p);
+                    done = Some(p);
+                }
+                self.last_crossing = Some((crossing, idx));
+            }
+        }
+        self.samples.push((t, cd, cl));
+        done
+    }
+
+    /// The last two periods differ by at most `tol` (relative) in C_L,max, C_D,max and length.
+    pub fn is_periodic(&self, tol: f64) -> bool {
+        let n = self.periods.len();
+        if n < 2 {
+            return false;
+        }
+        let (a, b) = (self.periods[n - 2], self.periods[n - 1]);
+        let rel = |x: f64, y: f64| ((x - y) / y).abs();
+        rel(a.cl_max, b.cl_max) <= tol
+            && rel(a.cd_max, b.cd_max) <= tol
+            && rel(a.length, b.length) <= tol
+    }
+}
+
+/// Values of one level.
+#[derive(Debug, Clone)]
+pub struct ShedValues {
+    pub ndof: usize,
+    pub cd_max: f64,
+    pub cl_max: f64,
+    pub strouhal: f64,
+    pub periodic: bool,
+    pub periods: usize,
+    pub t_end: f64,
+    pub steps: usize,
+    pub newton_iters: usize,
+    pub factorisations: usize,
+    pub wall_s: f64,
+    pub steady_s: f64,
+    pub assemble_s: f64,
+    pub factor_s: f64,
+    pub solve_s: f64,
+    pub force_s: f64,
+    /// (t, C_D, C_L) at the middle of each step.
+    pub series: Vec<(f64, f64, f64)>,
+}
+
+pub fn solve_level(cfg: &ShedConfig) -> Result<ShedValues, HarnessError> {
+    let wall = Instant::now();
+    let mesh = dfg_channel()
+        .map_err(|e| HarnessError::Other(format!("DFG coarse mesh: {e}")))?
+        .refined(cfg.level);
+    let jacobian = match cfg.reuse {
+        Some(contraction) => JacobianUpdate::WhileContracting { contraction },
+        None => JacobianUpdate::EveryStep,
+    };
+    let newton = NewtonSettings {
+        verbose: cfg.verbose,
+        abs_tol: 1e-10,
+        rel_tol: 1e-12,
+        jacobian,
+        ..NewtonSettings::default()
+    };
+    // the steady Re = 100 flow as initial state
+    let inflow_steady = |p: [f64; 2]| inflow(p, 0.0);
+    let zero = |_: [f64; 2]| [0.0, 0.0];
+    let steady = SteadyFlow {
+        nu: NU,
+        convection: true,
+        viscous: ViscousForm::Gradient,
+        forcing: None,
+        boundary: vec![
+            ("inflow", VelocityBc::Dirichlet(&inflow_steady)),
+            ("wall", VelocityBc::Dirichlet(&zero)),
+            ("cylinder", VelocityBc::Dirichlet(&zero)),
+            ("outflow", VelocityBc::DoNothing),
+        ],
+        quadrature: 3,
+        newton: NewtonSettings {
+            jacobian: JacobianUpdate::EveryStep,
+            ..newton.clone()
+        },
+    };
+    let (disc, mut x0) = steady.discretise(&mesh)?;
+    let mut lu = make_solver(&cfg.solver, &disc.assembler.dofs)?;
+    steady.solve_on(&disc, &mut x0, lu.as_mut())?;
+    let steady_s = wall.elapsed().as_secs_f64();
+    drop(disc);
+
+    let flow = UnsteadyFlow {
+        rho: 1.0,
+        nu: NU,
+        convection: true,
+        viscous: ViscousForm::Gradient,
+        forcing: None,
+        boundary: vec![
+            ("inflow", UnsteadyBc::Dirichlet(&inflow)),
+            ("wall", UnsteadyBc::Dirichlet(&no_slip)),
+            ("cylinder", UnsteadyBc::Dirichlet(&cylinder)),
+            ("outflow", UnsteadyBc::DoNothing),
+        ],
+        scheme: TimeScheme::CrankNicolson,
+        quadrature: 3,
+        newton,
+    };
+    let mut state = flow.start(&mesh, &|_| [0.0, 0.0], 0.0)?;
+    // same mesh, same fields: the dof numbering is the steady one
+    state.x.copy_from_slice(&x0);
+    let cyl = mesh
+        .boundary_part("cylinder")
+        .expect("the DFG mesh has a cylinder");
+    // the θ-step kernel of the step just taken (no forcing): its residual is the force
+    let kernel = NavierStokes {
+        theta: 0.5,
+        mass: 1.0 / cfg.dt,
+        ..NavierStokes::steady(NU, true, ViscousForm::Gradient, None)
+    };
+    let mut monitor = PeriodMonitor::default();
+    let mut series = Vec::new();
+    let mut force_s = 0.0;
+    let n_max = (cfg.t_max / cfg.dt).ceil() as usize;
+    let mut periodic = false;
+    for _ in 0..n_max {
+        let t_old = state.t;
+        let old = state.x.clone();
+        flow.step(&mut state, cfg.dt, lu.as_mut())?;
+        let t = Instant::now();
+        let f = volume_force(&mesh, &state.assembler, &kernel, &state.x, &old, cyl);
+        force_s += t.elapsed().as_secs_f64();
+        let [cd, cl] = force_coefficients(f, 1.0, U_MEAN, DIAMETER);
+        let t_mid = t_old + 0.5 * cfg.dt;
+        series.push((t_mid, cd, cl));
+        if t_mid > T_KICK {
+            if let Some(p) = monitor.push(t_mid, cd, cl) {
+                if cfg.verbose {
+                    eprintln!(
+                        "dfg-2d2 level {} t = {:.3}: period {:.5}, C_L,max {:.5}, C_D,max {:.5}",
+                        cfg.level, t_mid, p.length, p.cl_max, p.cd_max
+                    );
+                }
+                if monitor.is_periodic(cfg.periodic_tol) {
+                    periodic = true;
+                    break;
+                }
+            }
+        }
+    }
+    let last = monitor.periods.last().copied().ok_or_else(|| {
+        HarnessError::Other(format!(
+            "dfg-2d2 level {}: no full period of C_L by t = {:.2}",
+            cfg.level, state.t
+        ))
+    })?;
+    Ok(ShedValues {
+        ndof: state.dofs().n_dofs,
+        cd_max: last.cd_max,
+        cl_max: last.cl_max,
+        strouhal: DIAMETER / (last.length * U_MEAN),
+        periodic,
+        periods: monitor.periods.len(),
+        t_end: state.t,
+        steps: state.steps,
+        newton_iters: state.newton_iterations,
+        factorisations: state.jacobian.factorisations,
+        wall_s: wall.elapsed().as_secs_f64(),
+        steady_s,
+        assemble_s: state.assemble_s,
+        factor_s: state.factor_s,
+        solve_s: state.solve_s,
+        force_s,
+        series,
+    })
+}
+
+fn interval(refv: &serde_json::Value, key: &str) -> [f64; 2] {
+    let a = &refv[key];
+    [
+        a[0].as_f64().unwrap_or(f64::NAN),
+        a[1].as_f64().unwrap_or(f64::NAN),
+    ]
+}
+
+pub fn run(
+    levels: Levels,
+    dt: f64,
+    solver: &str,
+    reuse: Option<f64>,
+    verbose: bool,
+) -> Result<SuiteResult, HarnessError> {
+    let refv = reference("dfg-2d2.json")?;
+    let (icd, icl, ist) = (
+        interval(&refv, "cd_max"),
+        interval(&refv, "cl_max"),
+        interval(&refv, "strouhal"),
+    );
+    let inside = |v: f64, i: [f64; 2]| v >= i[0] && v <= i[1];
+    let mut result = SuiteResult::new("dfg-2d2");
+    let pb = super::progress(levels.iter().count(), "dfg-2d2");
+    let mut first_inside: Option<(usize, f64)> = None;
+    let mut finest_series = None;
+    for level in levels.iter() {
+        pb.set_message(format!("level {level}"));
+        let cfg = ShedConfig {
+            solver: solver.to_string(),
+            reuse,
+            verbose,
+            ..ShedConfig::new(level, dt)
+        };
+        let v = solve_level(&cfg)?;
+        let flags = [
+            inside(v.cd_max, icd),
+            inside(v.cl_max, icl),
+            inside(v.strouhal, ist),
+        ];
+        let mut row = Row::new();
+        row.insert("level".into(), json!(level));
+        row.insert("ndof".into(), json!(v.ndof));
+        row.insert("dt".into(), json!(dt));
+        row.insert("cd_max".into(), json!(v.cd_max));
+        row.insert("cl_max".into(), json!(v.cl_max));
+        row.insert("strouhal".into(), json!(v.strouhal));
+        row.insert("cd_in_interval".into(), json!(flags[0]));
+        row.insert("cl_in_interval".into(), json!(flags[1]));
+        row.insert("st_in_interval".into(), json!(flags[2]));
+        row.insert("periodic".into(), json!(v.periodic));
+        row.insert("periods".into(), json!(v.periods));
+        row.insert("t_end".into(), json!(v.t_end));
+        row.insert("steps".into(), json!(v.steps));
+        row.insert("newton_iters".into(), json!(v.newton_iters));
+        row.insert("factorisations".into(), json!(v.factorisations));
+        row.insert("wall_s".into(), json!(v.wall_s));
+        row.insert("steady_s".into(), json!(v.steady_s));
+        row.insert("assemble_s".into(), json!(v.assemble_s));
+        row.insert("factor_s".into(), json!(v.factor_s));
+        row.insert("solve_s".into(), json!(v.solve_s));
+        row.insert("force_s".into(), json!(v.force_s));
+        if verbose {
+            pb.println(format!(
+                "dfg-2d2 level {level}: {}",
+                serde_json::Value::Object(row.clone())
+            ));
+        }
+        if flags.iter().all(|f| *f) && first_inside.is_none() {
+            first_inside = Some((level, v.wall_s));
+        }
+        finest_series = Some((level, v.series));
+        result.rows.push(row);
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    if let Some(last) = result.rows.last() {
+        for k in ["cd_max", "cl_max", "strouhal"] {
+            result
+                .summary
+                .insert(format!("{k}_finest"), last[k].clone());
+        }
+    }
+    if let Some((level, wall)) = first_inside {
+        result
+            .summary
+            .insert("first_level_inside_all".into(), json!(level));
+        result
+            .summary
+            .insert("wall_s_first_level_inside_all".into(), json!(wall));
+    }
+    let m = &mut result.meta;
+    m.insert("key_columns".into(), json!(["level", "dt"]));
+    m.insert("error_columns".into(), json!([]));
+    m.insert(
+        "time_columns".into(),
+        json!([
+            "wall_s",
+            "steady_s",
+            "assemble_s",
+            "factor_s",
+            "solve_s",
+            "force_s"
+        ]),
+    );
+    m.insert("intervals".into(), json!({"cd_max": icd, "cl_max": icl, "strouhal": ist}));
+    if let Some((level, s)) = finest_series {
+        m.insert(
+            "series".into(),
+            json!({
+                "level": level,
+                "t": s.iter().map(|v| v.0).collect::<Vec<_>>(),
+                "cd": s.iter().map(|v| v.1).collect::<Vec<_>>(),
+                "cl": s.iter().map(|v| v.2).collect::<Vec<_>>(),
+            }),
+        );
+    }
+    m.insert(
+        "title".into(),
+        json!("DFG benchmark 2D-2 (periodic flow around a cylinder, Re = 100)"),
+    );
+    m.insert(
+        "description".into(),
+        json!(format!(
+            "Schäfer & Turek (1996) 2D-2 (U_max = 1.5, Ū = 1, ν = 10⁻³) on the 2D-1 mesh \
+             refined L times. Crank–Nicolson, Δt = {dt}, Newton per step with the factorisation \
+             kept while the residual contracts (ρ = {}). Start: the steady Re = 100 solution, \
+             the cylinder turning for t < {T_KICK} (ω = Ω sin(πt/{T_KICK}), Ω r = Ū) to set off \
+             the shedding; the run stops when two successive C_L periods agree to 1e-3. \
+             C_D,max, C_L,max (parabola through the largest samples) and St = D/(Ū T) from \
+             the last period T between upward zero crossings of C_L. Forces by the volume \
+             formulation with the θ-step residual, at the middle of each step. Published \
+             intervals (`references/dfg-2d2.json`): C_D,max {icd:?}, C_L,max {icl:?}, St \
+             {ist:?}. `wall_s` is the whole level (mesh, steady start, stepping, forces); \
+             `steady_s` the steady start within it; `assemble_s`/`factor_s`/`solve_s` the \
+             stepping's Newton parts; one thread, solver `{solver}`.",
+            reuse.map_or("exact Newton".to_string(), |r| r.to_string())
+        )),
+    );
+    Ok(result)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parabola_recovers_the_peak_of_a_quadratic() {
+        // y = 3 − (t − 0.3)² sampled at 0, 0.5, 1 (step 0.5): peak 3 at 0.3
+        let f = |t: f64| 3.0 - (t - 0.3) * (t - 0.3);
+        assert!((parabolic_peak(f(0.0), f(0.5), f(1.0)) - 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn monitor_finds_the_period_and_amplitude_of_a_sine() {
+        let (period, dt) = (0.33, 0.01);
+        let mut m = PeriodMonitor::default();
+        let mut t: f64 = 0.013;
+        while t < 3.0 {
+            let w = 2.0 * std::f64::consts::PI / period;
+            m.push(t, 3.2 + 0.1 * (2.0 * w * t).cos(), (w * t).sin());
+            t += dt;
+        }
+        assert!(m.periods.len() >= 7, "{}", m.periods.len());
+        let p = m.periods.last().unwrap();
+        assert!((p.length - period).abs() < 1e-4, "{p:?}");
+        assert!((p.cl_max - 1.0).abs() < 1e-3, "{p:?}");
+        assert!((p.cd_max - 3.3).abs() < 1e-3, "{p:?}");
+        assert!(m.is_periodic(1e-3));
+    }
+}
