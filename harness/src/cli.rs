@@ -11,7 +11,7 @@ use crate::suites::{lu_crosscheck, Levels};
 pub type CliResult = Result<ExitCode, Box<dyn std::error::Error>>;
 
 /// The suites `eulerfsi verify` knows.
-pub const SUITES: [&str; 9] = [
+pub const SUITES: [&str; 10] = [
     "mms-stokes",
     "mms-ns",
     "lu-crosscheck",
@@ -21,13 +21,14 @@ pub const SUITES: [&str; 9] = [
     "levelset-area",
     "area-table",
     "shear-sweeps",
+    "dfg-2d2",
 ];
 
 /// `eulerfsi verify`: run one verification suite and print its table.
 #[derive(clap::Args, Debug, Clone)]
 pub struct VerifyArgs {
     /// Suite name (see `SUITES`: mms-stokes, mms-ns, lu-crosscheck, theta-order, dfg-2d1,
-    /// jacobian-check, levelset-area, area-table, shear-sweeps, …).
+    /// dfg-2d2, jacobian-check, levelset-area, area-table, shear-sweeps).
     pub suite: String,
     /// Refinement levels, `A..B` inclusive.
     #[arg(long)]
@@ -52,6 +53,13 @@ pub struct VerifyArgs {
     /// thesis, thesis-sharp, blended.
     #[arg(long, value_delimiter = ',')]
     pub formulation: Vec<String>,
+    /// Time step of the unsteady suites (dfg-2d2).
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// Newton keeps the factorisation while ‖R‖ contracts by this factor per step (dfg-2d1,
+    /// dfg-2d2); 0 = exact Newton. Default: the suite's own.
+    #[arg(long)]
+    pub jacobian_reuse: Option<f64>,
 }
 
 /// Runs one suite by name with its defaults where `levels` is None.
@@ -76,7 +84,18 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
         }
         "dfg-2d1" => {
             let levels = args.levels.unwrap_or(Levels { first: 1, last: 3 });
-            crate::suites::dfg::run(levels, &args.solver, args.verbose)?
+            let reuse = args.jacobian_reuse.filter(|r| *r > 0.0);
+            crate::suites::dfg::run(levels, &args.solver, reuse, args.verbose)?
+        }
+        "dfg-2d2" => {
+            let levels = args.levels.unwrap_or(Levels { first: 2, last: 2 });
+            let reuse = match args.jacobian_reuse {
+                Some(r) if r > 0.0 => Some(r),
+                Some(_) => None,
+                None => Some(0.5),
+            };
+            let dt = args.dt.unwrap_or(crate::suites::dfg_2d2::DEFAULT_DT);
+            crate::suites::dfg_2d2::run(levels, dt, &args.solver, reuse, args.verbose)?
         }
         "area-table" => {
             let cfg = crate::suites::area_table::AreaTableConfig {
@@ -213,6 +232,8 @@ pub fn report(opts: &ReportArgs) -> CliResult {
             quadrature: 3,
             verbose: opts.verbose,
             formulation: Vec::new(),
+            dt: None,
+            jacobian_reuse: None,
         })?;
         if suite == "mms-stokes" {
             let speed = crate::suites::speed_against_ngsolve(&r)?;

@@ -54,7 +54,10 @@ fn area_table_levels_3_4() {
         for t in ["t0", "t2", "t12"] {
             let ours = row[format!("err_{t}_pct")].as_f64().unwrap();
             let thesis = row[format!("thesis_err_{t}_pct")].as_f64().unwrap();
-            assert!(ours < thesis, "level {level} {t}: {ours} % ≥ thesis {thesis} %");
+            assert!(
+                ours < thesis,
+                "level {level} {t}: {ours} % ≥ thesis {thesis} %"
+            );
         }
         assert!(row["radius_dev_t12"].as_f64().unwrap() < 2.0 * h, "{row:?}");
         assert!(row["taylor_d_t2"].as_f64().unwrap() > 0.1, "{row:?}");

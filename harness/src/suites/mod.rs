@@ -3,6 +3,7 @@
 pub mod area_table;
 pub mod cylinder_shear;
 pub mod dfg;
+pub mod dfg_2d2;
 pub mod jacobian_check;
 pub mod level_set;
 pub mod lu_crosscheck;
