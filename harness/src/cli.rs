@@ -102,6 +102,9 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
                 levels: args.levels.unwrap_or(Levels { first: 3, last: 5 }),
                 solver: args.solver.clone(),
                 verbose: args.verbose,
+                jacobian_reuse: args.jacobian_reuse.unwrap_or(
+                    crate::suites::area_table::AreaTableConfig::default().jacobian_reuse,
+                ),
                 ..Default::default()
             };
             let cfg = if args.formulation.is_empty() {
@@ -217,6 +220,17 @@ pub fn report(opts: &ReportArgs) -> CliResult {
                 last: opts.max_level.min(4),
             },
         ),
+        // the elastic particle (issue #4): Jacobian check on a small mesh, the area table
+        // against thesis Table 4.1, and the sweeps at maximum stretch
+        ("jacobian-check", Levels { first: 2, last: 2 }),
+        (
+            "area-table",
+            Levels {
+                first: 3,
+                last: opts.area_max_level.max(3),
+            },
+        ),
+        ("shear-sweeps", Levels { first: 4, last: 4 }),
     ];
     for (suite, levels) in runs {
         eprintln!(
@@ -287,6 +301,10 @@ pub struct ReportArgs {
     /// Finest level of the MMS suites.
     #[arg(long, default_value_t = 7)]
     pub max_level: usize,
+    /// Finest level of the cylinder-shear area table (level 6 is the thesis' finest and
+    /// takes the longest part of the report).
+    #[arg(long, default_value_t = 6)]
+    pub area_max_level: usize,
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
     /// Linear solver of the MMS suites.

@@ -350,3 +350,51 @@ pub fn write_particle_plots(
     }
     Ok(out)
 }
+
+/// Table 4.1 side by side: per formulation and level, our area and error at t = 0, 2, 12
+/// beside the thesis', the shape at maximum stretch and at the end, and the cost of the run
+/// (accuracy beside speed).
+pub fn area_table_markdown(result: &SuiteResult) -> String {
+    let f = |row: &crate::results::Row, k: &str, digits: usize| -> String {
+        match row.get(k).and_then(Value::as_f64) {
+            Some(v) if v.is_finite() => format!("{v:.digits$}"),
+            _ => "—".into(),
+        }
+    };
+    let mut md = String::from(
+        "| formulation | level | NDOF | NEL | A(0) | err % (thesis) | A(2) | err % (thesis) | A(12) | err % (thesis) | Taylor D(2) | max \\|r − 0.5\\|(12) / h | wall s | Newton/step | factorisations | factor s | failure |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for row in &result.rows {
+        let text = |k: &str| {
+            row.get(k).map_or(String::new(), |v| match v {
+                Value::String(s) => s.clone(),
+                other => other.to_string(),
+            })
+        };
+        md.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} ({}) | {} | {} ({}) | {} | {} ({}) | {} | {} | {} | {} | {} | {} | {} |\n",
+            text("formulation"),
+            text("level"),
+            text("ndof"),
+            text("nel"),
+            f(row, "area_t0", 4),
+            f(row, "err_t0_pct", 3),
+            f(row, "thesis_err_t0_pct", 2),
+            f(row, "area_t2", 4),
+            f(row, "err_t2_pct", 3),
+            f(row, "thesis_err_t2_pct", 2),
+            f(row, "area_t12", 4),
+            f(row, "err_t12_pct", 3),
+            f(row, "thesis_err_t12_pct", 2),
+            f(row, "taylor_d_t2", 3),
+            f(row, "radius_dev_t12_over_h", 3),
+            f(row, "wall_s", 1),
+            f(row, "newton_per_step", 2),
+            text("factorisations"),
+            f(row, "factor_s", 1),
+            crate::format::escape(&text("failure")),
+        ));
+    }
+    md.push('\n');
+    md
+}

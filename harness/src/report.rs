@@ -428,6 +428,11 @@ fn suite_section(r: &SuiteResult, plots: &[PlotFile]) -> String {
     }
     if r.rows.is_empty() {
         md.push_str("*No rows.*\n\n");
+    } else if r.suite == "area-table" {
+        md.push_str(&crate::particle_plots::area_table_markdown(r));
+        if let Some(note) = timing_note(r) {
+            md.push_str(&note);
+        }
     } else {
         md.push_str(&tables(r, 3, true));
         if let Some(note) = timing_note(r) {

@@ -23,7 +23,7 @@ use crate::linsolve::faer_lu::FaerLu;
 use crate::linsolve::LinearSolver;
 use crate::mesh::QuadMesh;
 use crate::navier_stokes::{NavierStokes, ViscousForm};
-use crate::newton::{self, NewtonReport, NewtonSettings};
+use crate::newton::{self, JacobianCache, NewtonReport, NewtonSettings};
 use crate::quadrature::QuadratureRule;
 use crate::time_scheme::TimeScheme;
 use crate::unsteady::{StepSystem, UnsteadyBc};
@@ -109,6 +109,12 @@ pub struct FluidSolidState {
     pub solve_s: f64,
     /// Time in the level-set transport and reinitialisation (`thesis`: a separate solve).
     pub level_set_s: f64,
+    /// Whether the solver's factorisation is still usable (Newton with Jacobian reuse keeps
+    /// it across time steps), and the (k, θ) of the operator it belongs to.
+    pub jacobian: JacobianCache,
+    operator: Option<(f64, f64)>,
+    /// Jacobians assembled and factored so far.
+    pub factorisations: usize,
 }
 
 impl FluidSolidState {
@@ -236,6 +242,9 @@ impl<'a> FluidSolidFlow<'a> {
             factor_s: 0.0,
             solve_s: 0.0,
             level_set_s: 0.0,
+            jacobian: JacobianCache::new(),
+            operator: None,
+            factorisations: 0,
         };
         self.apply_dirichlet(&mut state, t0);
         Ok(state)
@@ -316,10 +325,21 @@ impl<'a> FluidSolidFlow<'a> {
                 kernel: &kernel,
                 old: &old,
             };
-            let rep = newton::solve(&mut system, &mut state.x, solver, &self.newton)?;
+            if state.operator != Some((ki, theta)) {
+                state.jacobian.invalidate();
+                state.operator = Some((ki, theta));
+            }
+            let rep = newton::solve_with_cache(
+                &mut system,
+                &mut state.x,
+                solver,
+                &self.newton,
+                &mut state.jacobian,
+            )?;
             if state.pinned_pressure {
                 shift_pressure_to_zero_mean(&state.assembler, &mut state.x);
             }
+            state.factorisations += rep.factorisations;
             let started = std::time::Instant::now();
             if let Some((phi_dofs, transport)) = state.passive.as_mut() {
                 let dofs = &state.assembler.dofs;

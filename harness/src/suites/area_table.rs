@@ -54,6 +54,9 @@ pub struct ShearRun {
     pub assemble_s: f64,
     pub factor_s: f64,
     pub solve_s: f64,
+    pub level_set_s: f64,
+    /// Jacobians assembled and factored over the run.
+    pub factorisations: usize,
     /// Why the run stopped early, if it did.
     pub failure: Option<String>,
 }
@@ -111,6 +114,8 @@ pub fn run_shear(
         assemble_s: 0.0,
         factor_s: 0.0,
         solve_s: 0.0,
+        level_set_s: 0.0,
+        factorisations: 0,
         failure: None,
     };
     let n_steps = (cfg.t_end / cfg.dt).round() as usize;
@@ -150,6 +155,8 @@ pub fn run_shear(
     run.assemble_s = state.assemble_s;
     run.factor_s = state.factor_s;
     run.solve_s = state.solve_s;
+    run.level_set_s = state.level_set_s;
+    run.factorisations = state.factorisations;
     run.wall_s = started.elapsed().as_secs_f64();
     Ok(run)
 }
@@ -173,6 +180,8 @@ pub struct AreaTableConfig {
     pub formulations: Vec<String>,
     pub t_end: f64,
     pub solver: String,
+    /// Newton's Jacobian-reuse contraction factor (0: exact Newton).
+    pub jacobian_reuse: f64,
     pub verbose: bool,
 }
 
@@ -183,6 +192,7 @@ impl Default for AreaTableConfig {
             formulations: vec!["thesis".into(), "blended".into()],
             t_end: 12.0,
             solver: "faer+sc".into(),
+            jacobian_reuse: CylinderShearConfig::default().jacobian_reuse,
             verbose: false,
         }
     }
@@ -225,6 +235,7 @@ pub fn run(cfg: &AreaTableConfig) -> Result<SuiteResult, HarnessError> {
                 formulation: formulation.clone(),
                 t_end: cfg.t_end,
                 solver: cfg.solver.clone(),
+                jacobian_reuse: cfg.jacobian_reuse,
                 verbose: cfg.verbose,
                 ..CylinderShearConfig::default()
             };
@@ -278,6 +289,8 @@ pub fn run(cfg: &AreaTableConfig) -> Result<SuiteResult, HarnessError> {
             row.insert("assemble_s".into(), json!(run.assemble_s));
             row.insert("factor_s".into(), json!(run.factor_s));
             row.insert("solve_s".into(), json!(run.solve_s));
+            row.insert("level_set_s".into(), json!(run.level_set_s));
+            row.insert("factorisations".into(), json!(run.factorisations));
             row.insert(
                 "failure".into(),
                 json!(run.failure.clone().unwrap_or_default()),
@@ -335,9 +348,11 @@ pub fn run(cfg: &AreaTableConfig) -> Result<SuiteResult, HarnessError> {
     );
     m.insert(
         "time_columns".into(),
-        json!(["wall_s", "assemble_s", "factor_s", "solve_s"]),
+        json!(["wall_s", "assemble_s", "factor_s", "solve_s", "level_set_s"]),
     );
     m.insert("group_column".into(), json!("formulation"));
+    m.insert("h_column".into(), json!("h"));
+    m.insert("expected_slopes".into(), json!({}));
     m.insert(
         "series_columns".into(),
         json!([

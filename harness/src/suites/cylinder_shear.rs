@@ -12,7 +12,7 @@ use eulerfsi::level_set::{Disk, Reinitialisation, Stabilisation};
 use eulerfsi::linsolve::LinearSolver;
 use eulerfsi::mesh::QuadMesh;
 use eulerfsi::navier_stokes::ViscousForm;
-use eulerfsi::newton::{NewtonReport, NewtonSettings};
+use eulerfsi::newton::{JacobianUpdate, NewtonReport, NewtonSettings};
 use eulerfsi::time_scheme::TimeScheme;
 use eulerfsi::unsteady::UnsteadyBc;
 
@@ -39,6 +39,9 @@ pub struct CylinderShearConfig {
     /// Galerkin B oscillates at the interface).
     pub initial_b_cells: f64,
     pub solver: String,
+    /// Newton keeps the factorisation (across steps too) while ‖R‖ contracts by this factor
+    /// per iteration; 0: exact Newton.
+    pub jacobian_reuse: f64,
     /// Level-set transport and reinitialisation (thesis ch. 3).
     pub stabilisation: Stabilisation,
     pub reinitialisation: Reinitialisation,
@@ -60,6 +63,7 @@ impl Default for CylinderShearConfig {
             epsilon_cells: 1.5,
             initial_b_cells: 1.5,
             solver: "faer+sc".into(),
+            jacobian_reuse: 0.3,
             stabilisation: Stabilisation::Galerkin,
             reinitialisation: Reinitialisation::None,
             verbose: false,
@@ -149,6 +153,13 @@ impl CylinderShear {
             newton: NewtonSettings {
                 abs_tol: 1e-9,
                 verbose: self.cfg.verbose,
+                jacobian: if self.cfg.jacobian_reuse > 0.0 {
+                    JacobianUpdate::WhileContracting {
+                        contraction: self.cfg.jacobian_reuse,
+                    }
+                } else {
+                    JacobianUpdate::EveryStep
+                },
                 ..NewtonSettings::default()
             },
             stabilisation: self.cfg.stabilisation,
