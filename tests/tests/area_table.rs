@@ -52,8 +52,8 @@ fn area_table_levels_3_4() {
         let level = row["level"].as_u64().unwrap();
         let h = row["h"].as_f64().unwrap();
         for t in ["t0", "t2", "t12"] {
-            let ours = row[format!("err_{t}_pct")].as_f64().unwrap();
-            let thesis = row[format!("thesis_err_{t}_pct")].as_f64().unwrap();
+            let ours = row[&format!("err_{t}_pct")].as_f64().unwrap();
+            let thesis = row[&format!("thesis_err_{t}_pct")].as_f64().unwrap();
             assert!(
                 ours < thesis,
                 "level {level} {t}: {ours} % ≥ thesis {thesis} %"
