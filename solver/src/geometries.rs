@@ -97,6 +97,129 @@ pub fn dfg_channel() -> Result<QuadMesh, MeshError> {
     compact(vertices, cells, parts, &bnd)
 }
 
+/// Why a coarse mesh of a standard geometry could not be built.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum GeometryError {
+    #[error("{what} must be {expected}, got {got}")]
+    Parameter {
+        what: &'static str,
+        expected: &'static str,
+        got: String,
+    },
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+}
+
+fn check(
+    ok: bool,
+    what: &'static str,
+    expected: &'static str,
+    got: impl std::fmt::Debug,
+) -> Result<(), GeometryError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(GeometryError::Parameter {
+            what,
+            expected,
+            got: format!("{got:?}"),
+        })
+    }
+}
+
+/// The rectangle [x0, x1] × [y0, y1] as nx × ny equal cells, boundary parts "bottom",
+/// "right", "top", "left" (all straight).
+pub fn rectangle(
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+    nx: usize,
+    ny: usize,
+) -> Result<QuadMesh, GeometryError> {
+    check(
+        x0.is_finite() && x1.is_finite() && x1 > x0,
+        "the x-interval",
+        "finite with x0 < x1",
+        [x0, x1],
+    )?;
+    check(
+        y0.is_finite() && y1.is_finite() && y1 > y0,
+        "the y-interval",
+        "finite with y0 < y1",
+        [y0, y1],
+    )?;
+    check(
+        nx >= 1 && ny >= 1,
+        "the cell counts",
+        "at least 1 × 1",
+        [nx, ny],
+    )?;
+    Ok(QuadMesh::rectangle([x0, x1], [y0, y1], nx, ny))
+}
+
+/// The annulus r_inner < |x| < r_outer centred at the origin: `n_theta` sectors × `n_r`
+/// rings of cells on the polar grid (equal angles, equal radial spacing). Boundary parts
+/// "inner" and "outer" are exact circles ([`Curve::Circle`]), so refined boundary nodes and
+/// the Q2 edge midpoints there lie on the circles (SPEC §2) and the discrete area converges
+/// to π(R² − r²). Interior ring vertices are on circles too; refinement places the interior
+/// nodes by straight midpoints, which keeps the cells valid without projecting them.
+pub fn annulus(
+    r_inner: f64,
+    r_outer: f64,
+    n_theta: usize,
+    n_r: usize,
+) -> Result<QuadMesh, GeometryError> {
+    check(
+        r_inner.is_finite() && r_outer.is_finite() && r_inner > 0.0 && r_outer > r_inner,
+        "the radii",
+        "finite with 0 < r_inner < r_outer",
+        [r_inner, r_outer],
+    )?;
+    // three sectors would already be valid quads, but their straight coarse edges cut the
+    // inner disk: four is the fewest for which every coarse cell stays convex and in the ring
+    check(n_theta >= 4, "the number of sectors", "at least 4", n_theta)?;
+    check(n_r >= 1, "the number of rings", "at least 1", n_r)?;
+    let mut vertices = Vec::with_capacity(n_theta * (n_r + 1));
+    for j in 0..=n_r {
+        let r = r_inner + (r_outer - r_inner) * j as f64 / n_r as f64;
+        for i in 0..n_theta {
+            let a = std::f64::consts::TAU * i as f64 / n_theta as f64;
+            vertices.push([r * a.cos(), r * a.sin()]);
+        }
+    }
+    let id = |i: usize, j: usize| j * n_theta + (i % n_theta);
+    let mut cells = Vec::with_capacity(n_theta * n_r);
+    for j in 0..n_r {
+        for i in 0..n_theta {
+            // radially out, then along the outer arc, then back in: counter-clockwise
+            cells.push([id(i, j), id(i, j + 1), id(i + 1, j + 1), id(i + 1, j)]);
+        }
+    }
+    let mut bnd = Vec::new();
+    for i in 0..n_theta {
+        bnd.push(([id(i, 0), id(i + 1, 0)], 0));
+        bnd.push(([id(i, n_r), id(i + 1, n_r)], 1));
+    }
+    let parts = vec![
+        BoundaryPart {
+            name: "inner".into(),
+            curve: Curve::Circle {
+                centre: [0.0, 0.0],
+                radius: r_inner,
+            },
+        },
+        BoundaryPart {
+            name: "outer".into(),
+            curve: Curve::Circle {
+                centre: [0.0, 0.0],
+                radius: r_outer,
+            },
+        },
+    ];
+    Ok(QuadMesh::new(vertices, cells, parts, &bnd)?)
+}
+
 /// Builds a mesh after removing vertices no cell uses (and renumbering).
 fn compact(
     vertices: Vec<[f64; 2]>,
@@ -126,6 +249,71 @@ fn compact(
 mod tests {
     use super::*;
     use crate::mesh::signed_area;
+
+    fn polygon_area(m: &QuadMesh) -> f64 {
+        m.cells
+            .iter()
+            .map(|c| signed_area(&c.map(|v| m.vertices[v])))
+            .sum()
+    }
+
+    #[test]
+    fn annulus_area_converges_at_second_order_and_boundary_nodes_lie_on_the_circles() {
+        let (r, big_r) = (0.3, 0.5);
+        let exact = std::f64::consts::PI * (big_r * big_r - r * r);
+        let coarse = annulus(r, big_r, 8, 2).unwrap();
+        assert_eq!(coarse.n_cells(), 16);
+        let errs: Vec<f64> = (0..6)
+            .map(|l| (polygon_area(&coarse.refined(l)) - exact).abs())
+            .collect();
+        // inscribed polygons: the error is O(h²), ratio 4 per refinement
+        for l in 2..6 {
+            let rate = (errs[l - 1] / errs[l]).log2();
+            assert!(
+                (rate - 2.0).abs() < 0.05,
+                "level {l}: rate {rate} ({errs:?})"
+            );
+        }
+        let fine = coarse.refined(3);
+        let mut on = [0usize; 2];
+        for (e, part) in fine.edge_boundary.iter().enumerate() {
+            let Some(part) = part else { continue };
+            let radius = [r, big_r][*part];
+            for p in fine.edges[e]
+                .map(|v| fine.vertices[v])
+                .into_iter()
+                .chain([fine.edge_midpoint(e)])
+            {
+                let d = (p[0] * p[0] + p[1] * p[1]).sqrt();
+                assert!((d - radius).abs() < 1e-14, "part {part}: |x| = {d}");
+            }
+            on[*part] += 1;
+        }
+        // 8 sectors × 2³ edges on each circle
+        assert_eq!(on, [64, 64]);
+    }
+
+    #[test]
+    fn bad_geometry_parameters_are_errors() {
+        assert!(matches!(
+            annulus(0.5, 0.3, 8, 2),
+            Err(GeometryError::Parameter { .. })
+        ));
+        assert!(matches!(
+            annulus(0.3, 0.5, 3, 2),
+            Err(GeometryError::Parameter { .. })
+        ));
+        assert!(matches!(
+            rectangle(0.0, 1.0, 1.0, 1.0, 2, 2),
+            Err(GeometryError::Parameter { .. })
+        ));
+        let r = rectangle(0.0, 2.0, -1.0, 1.0, 4, 2).unwrap();
+        assert_eq!(r.n_cells(), 8);
+        for name in ["left", "right", "bottom", "top"] {
+            assert!(r.boundary_part(name).is_some(), "{name}");
+        }
+        assert!((polygon_area(&r) - 4.0).abs() < 1e-14);
+    }
 
     #[test]
     fn dfg_channel_area_converges_to_the_exact_one() {

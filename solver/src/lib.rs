@@ -7,7 +7,8 @@
 //! One module per idea: [`mesh`] (quadrilateral meshes and hierarchical refinement),
 //! [`quadrature`], [`element`] (Q2 and non-parametric P1disc) and [`geometry`] (the cell
 //! map), [`dofmap`] and [`assembly`], the physics terms ([`navier_stokes`]), [`newton`],
-//! [`linsolve`] (sparse LU back ends behind one trait), [`flow`] (a steady flow problem), [`forces`] (drag and lift)
+//! [`linsolve`] (sparse LU back ends behind one trait), [`flow`] (a steady flow problem),
+//! [`unsteady`] with [`time_scheme`] and [`step_control`] (Newton-driven adaptive Δt), [`forces`] (drag and lift)
 //! and [`norms`] (error norms for verification); input and output: [`gmsh`] (quadrilateral
 //! meshes from Gmsh `.msh` files) and [`vtk`] (`.vtu`/`.pvd` files for ParaView).
 
@@ -31,6 +32,7 @@ pub mod norms;
 pub mod probe;
 pub mod quadrature;
 pub mod sparse;
+pub mod step_control;
 pub mod time_scheme;
 pub mod unsteady;
 pub mod vtk;
