@@ -280,3 +280,95 @@ pub fn export_matrix(level: usize, out: &Path) -> CliResult {
     }
     Ok(ExitCode::SUCCESS)
 }
+
+/// The exit code of a run that stopped because a step could not be solved (bad input is 2).
+pub const EXIT_RUN_FAILED: u8 = 3;
+
+/// `eulerfsi scenes`: the built-in scenes, one line each.
+pub fn list_scenes() -> CliResult {
+    let rows = crate::scene::list_builtin();
+    let width = rows.iter().map(|r| r.0.len()).max().unwrap_or(0);
+    for (name, steady, level, description) in rows {
+        let kind = if steady { "steady" } else { "unsteady" };
+        println!("{name:<width$}  {kind:<8}  level {level}  {description}");
+    }
+    println!("\nrun one with `eulerfsi run NAME` (or a path to a scene file)");
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `eulerfsi run SCENE`: run a built-in scene or a scene file.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RunArgs {
+    /// A built-in scene name (see `eulerfsi scenes`) or a path to a `.toml` scene file.
+    pub scene: String,
+    /// Refinement level (overrides the scene's `level`).
+    #[arg(long)]
+    pub level: Option<usize>,
+    /// Output folder for the .vtu/.pvd files and the CSV/JSON time series
+    /// (default: runs/<scene name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Override a scene key: `--set time.dt=0.005` (TOML value syntax; repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Print Newton residuals.
+    #[arg(short, long)]
+    pub verbose: bool,
+}
+
+/// Runs a scene; exit 0 when it reached its end, [`EXIT_RUN_FAILED`] when a step could not
+/// be solved (the output up to the last good step is kept), an error (exit 2) for bad input.
+pub fn run_scene(args: &RunArgs) -> CliResult {
+    let mut sets = args.set.clone();
+    if let Some(l) = args.level {
+        sets.push(format!("level={l}"));
+    }
+    let scene = crate::scene::resolve(&args.scene, &sets)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("runs").join(&scene.name));
+    let summary = crate::scene::run::run(
+        &scene,
+        &crate::scene::run::RunOptions {
+            out: out.clone(),
+            progress: true,
+            verbose: args.verbose,
+        },
+    )?;
+    let last: Vec<String> = summary
+        .last
+        .iter()
+        .filter(|(c, _)| !["step", "dt", "newton_iters"].contains(&c.as_str()))
+        .map(|(c, v)| format!("{c} = {v:.6e}"))
+        .collect();
+    eprintln!(
+        "{}: level {}, {} dofs, {} steps, {} Newton iterations, t = {}, {:.2} s; last: {}",
+        scene.name,
+        scene.level(),
+        summary.ndof,
+        summary.steps,
+        summary.newton_iterations,
+        summary.t,
+        summary.wall_s,
+        last.join(", ")
+    );
+    eprintln!(
+        "output in {}: {}{} and {}",
+        out.display(),
+        summary
+            .pvd
+            .as_ref()
+            .map(|p| format!("{} (ParaView), ", p.display()))
+            .unwrap_or_default(),
+        summary.csv.display(),
+        summary.json.display()
+    );
+    match &summary.failure {
+        None => Ok(ExitCode::SUCCESS),
+        Some(f) => {
+            eprintln!("error: {}: {f}", scene.name);
+            Ok(ExitCode::from(EXIT_RUN_FAILED))
+        }
+    }
+}

@@ -15,6 +15,7 @@ pub mod format;
 pub mod plots;
 pub mod report;
 pub mod results;
+pub mod scene;
 pub mod suites;
 
 use results::SuiteResult;

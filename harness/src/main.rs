@@ -39,6 +39,11 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// List the built-in scenes.
+    Scenes,
+    /// Run a scene (built-in name or scene file): VTK output and a CSV/JSON time series;
+    /// exit 3 when a step cannot be solved.
+    Run(cli::RunArgs),
 }
 
 fn main() -> ExitCode {
@@ -52,6 +57,8 @@ fn main() -> ExitCode {
             tolerance,
         } => cli::compare(&base, &new, tolerance),
         Command::ExportMatrix { level, out } => cli::export_matrix(level, &out),
+        Command::Scenes => cli::list_scenes(),
+        Command::Run(args) => cli::run_scene(&args),
     };
     match outcome {
         Ok(code) => code,
