@@ -40,7 +40,8 @@ enum Slot {
 #[derive(Debug, Clone)]
 pub struct Formula {
     text: String,
-    expr: FlatEx<f64>,
+    /// Boxed: exmex keeps its nodes in large inline arrays (~20 kB per expression).
+    expr: Box<FlatEx<f64>>,
     /// One slot per variable of `expr`, in exmex's (sorted) variable order.
     slots: Vec<Slot>,
 }
@@ -81,7 +82,7 @@ impl Formula {
         }
         Ok(Self {
             text: text.to_string(),
-            expr,
+            expr: Box::new(expr),
             slots,
         })
     }

@@ -545,7 +545,7 @@ pub fn load_str(
             file: source.to_string(),
             line,
             column,
-            message: e.message().trim().to_string(),
+            message: one_line(e.message()),
         }
     })?;
     for arg in sets {
@@ -554,6 +554,16 @@ pub fn load_str(
     let file: SceneFile = serde_path_to_error::deserialize(toml::Value::Table(table))
         .map_err(|e| schema_error(source, e))?;
     compile(file, name, source, dir)
+}
+
+/// toml's messages can span lines; errors here are one line.
+fn one_line(message: &str) -> String {
+    message
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 fn line_column(text: &str, offset: usize) -> (usize, usize) {
@@ -587,11 +597,24 @@ fn schema_error(file: &str, e: serde_path_to_error::Error<toml::de::Error>) -> S
             .map(|(_, e)| format!("; expected {e}"))
             .unwrap_or_else(|| "; this table takes no keys".to_string());
         match quoted(rest) {
+            // the path already ends with the unknown key
+            Some(f) if path == f || path.ends_with(&format!(".{f}")) => {
+                (path.clone(), format!("unknown key{expected}"))
+            }
             Some(f) => (join(&f), format!("unknown key{expected}")),
             None => (path.clone(), message.clone()),
         }
     } else if let Some(rest) = message.strip_prefix("unknown variant ") {
         let expected = rest.split_once(", expected ").map_or("", |(_, e)| e);
+        // the tagged tables ([boundary.X], [initial], [[diagnostics]]) report the table
+        let tagged = (path.starts_with("boundary.") && path.matches('.').count() == 1)
+            || path == "initial"
+            || (path.starts_with("diagnostics[") && path.ends_with(']'));
+        let path = if tagged {
+            format!("{path}.type")
+        } else {
+            path.clone()
+        };
         let what = match path.rsplit('.').next().unwrap_or("") {
             "scheme" => "scheme",
             "model" => "model",
@@ -609,7 +632,11 @@ fn schema_error(file: &str, e: serde_path_to_error::Error<toml::de::Error>) -> S
             ),
         )
     } else {
-        (path.clone(), message)
+        let readable = message
+            .replace("expected f64", "expected a number")
+            .replace("expected usize", "expected a whole number ≥ 0")
+            .replace("expected a boolean", "expected true or false");
+        (path.clone(), readable)
     };
     let key = if key == "." || key.is_empty() {
         "(top level)".to_string()
@@ -651,7 +678,7 @@ pub fn apply_override(table: &mut toml::Table, arg: &str) -> Result<(), SceneErr
         Err(e) => {
             return Err(bad(format!(
                 "`{raw}` is not a TOML value ({})",
-                e.message().trim()
+                one_line(e.message())
             )))
         }
     };

@@ -1,0 +1,290 @@
+//! Scene files and `eulerfsi run` (issue #3): the built-in scenes parse, bad files give
+//! one-line errors naming file and key, `--set` overrides, a small unsteady run writes
+//! .vtu/.pvd/CSV/JSON that read back, and a run that fails keeps its output.
+
+use std::path::PathBuf;
+
+use eulerfsi::time_scheme::TimeScheme;
+use eulerfsi::vtk::{read_pvd, read_vtu};
+use eulerfsi_harness::cli::{run_scene, RunArgs, EXIT_RUN_FAILED};
+use eulerfsi_harness::scene::run::{run, RunOptions};
+use eulerfsi_harness::scene::{list_builtin, load_str, resolve, Scene, BUILTIN};
+
+fn scratch_dir(test: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("eulerfsi-scenes-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A small valid scene to break in the error tests.
+const GOOD: &str = r#"
+description = "test"
+level = 1
+[mesh]
+geometry = "unit-square"
+[physics]
+model = "navier-stokes"
+nu = 0.01
+[boundary]
+top = { type = "dirichlet", u = ["16*x^2*(1-x)^2", "0"] }
+left = { type = "no-slip" }
+right = { type = "no-slip" }
+bottom = { type = "no-slip" }
+[time]
+scheme = "be"
+dt = 0.1
+t-end = 0.3
+"#;
+
+fn load(text: &str) -> Result<Scene, String> {
+    load_str(text, "x", "scenes/x.toml", None, &[]).map_err(|e| e.to_string())
+}
+
+fn error_of(text: &str) -> String {
+    let e = load(text).expect_err("the scene must be rejected");
+    assert!(!e.contains('\n'), "not one line: {e}");
+    e
+}
+
+#[test]
+fn every_builtin_scene_parses_and_is_listed() {
+    for (name, _) in BUILTIN {
+        let s = resolve(name, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(s.name, name);
+        assert!(!s.file.description.is_empty(), "{name} has no description");
+    }
+    let listed = list_builtin();
+    assert_eq!(listed.len(), BUILTIN.len());
+    for (name, _, _, description) in &listed {
+        assert!(!description.starts_with("BROKEN"), "{name}: {description}");
+    }
+    let steady: Vec<&str> = listed
+        .iter()
+        .filter(|r| r.1)
+        .map(|r| r.0.as_str())
+        .collect();
+    assert_eq!(steady, ["dfg-2d1", "channel"]);
+    assert!(load(GOOD).is_ok());
+}
+
+#[test]
+fn bad_scene_files_name_the_file_and_the_key() {
+    let cases = [
+        (
+            GOOD.replace("nu = 0.01", "nu = 0.01\nmu = 2"),
+            "scenes/x.toml: physics.mu: unknown key; expected one of `model`, `rho`, `nu`, `viscous`",
+        ),
+        (
+            GOOD.replace("dt = 0.1", "dt = \"fast\""),
+            "scenes/x.toml: time.dt: invalid type: string \"fast\", expected a number",
+        ),
+        (
+            GOOD.replace("scheme = \"be\"", "scheme = \"rk4\""),
+            "scenes/x.toml: time.scheme: unknown scheme \"rk4\"; expected one of be, cn, fs, theta",
+        ),
+        (
+            GOOD.replace("16*x^2*(1-x)^2", "16*x^2*(1-x"),
+            "scenes/x.toml: boundary.top.u[0]: formula `16*x^2*(1-x` is not valid: parentheses mismatch",
+        ),
+        (
+            GOOD.replace("16*x^2", "16*z^2"),
+            "scenes/x.toml: boundary.top.u[0]: formula `16*z^2*(1-x)^2` uses `z`, which is not defined; it may use x, y, t, pi",
+        ),
+        (
+            GOOD.replace("left = ", "west = "),
+            "scenes/x.toml: boundary.west: the mesh has no boundary part \"west\"; it has: bottom, right, top, left",
+        ),
+        (
+            GOOD.replace("t-end = 0.3", ""),
+            "scenes/x.toml: time.t-end: missing required key",
+        ),
+        (
+            GOOD.replace("[physics]\nmodel = \"navier-stokes\"\n", "[physics]\n"),
+            "scenes/x.toml: physics.model: missing required key",
+        ),
+        (
+            GOOD.replace("bottom = { type = \"no-slip\" }", ""),
+            "scenes/x.toml: boundary.bottom: missing condition for boundary part \"bottom\"; every part (bottom, right, top, left) needs one",
+        ),
+        (
+            GOOD.replace("level = 1", "level = [1"),
+            "scenes/x.toml:4:1: not valid TOML: invalid array; expected `]`",
+        ),
+        (
+            GOOD.replace("type = \"no-slip\" }\nright", "type = \"slip\" }\nright"),
+            "scenes/x.toml: boundary.left.type: unknown type \"slip\"; expected one of dirichlet, no-slip, do-nothing",
+        ),
+    ];
+    for (text, expected) in cases {
+        assert_eq!(error_of(&text), expected);
+    }
+    // a parameter used in a formula, and one that must be a constant
+    let with_param = GOOD
+        .replace("[boundary]", "[parameters]\nU = 2\n[boundary]")
+        .replace("16*x^2*(1-x)^2", "U*16*x^2*(1-x)^2");
+    assert!(load(&with_param).is_ok());
+}
+
+#[test]
+fn set_overrides_keys_and_names_bad_ones() {
+    let s = resolve(
+        "lid-cavity",
+        &[
+            "time.dt=0.005".into(),
+            "time.scheme=cn".into(),
+            "level=1".into(),
+            "physics.nu=0.1".into(),
+        ],
+    )
+    .unwrap();
+    let t = s.time.as_ref().unwrap();
+    assert_eq!(t.dt, 0.005);
+    assert_eq!(t.scheme, TimeScheme::CrankNicolson);
+    assert_eq!(s.level(), 1);
+    assert_eq!(s.file.physics.nu, 0.1);
+    let err = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        resolve("lid-cavity", &sets).unwrap_err().to_string()
+    };
+    assert_eq!(
+        err(&["time.scheme=rk4"]),
+        "lid-cavity.toml (built in): time.scheme: unknown scheme \"rk4\"; expected one of be, cn, fs, theta"
+    );
+    assert_eq!(
+        err(&["time.dtt=3"]),
+        "lid-cavity.toml (built in): time.dtt: unknown key; expected one of `scheme`, `theta`, `dt`, `t-start`, `t-end`, `adaptive`"
+    );
+    assert_eq!(
+        err(&["level.x=3"]),
+        "--set level.x=3: `level` is not a table, so `level.x` cannot be set"
+    );
+    assert_eq!(
+        err(&["time.dt"]),
+        "--set time.dt: expected key=value, e.g. time.dt=0.005"
+    );
+    assert!(resolve("no-such-scene", &[])
+        .unwrap_err()
+        .to_string()
+        .starts_with("unknown scene `no-such-scene`"));
+}
+
+#[test]
+fn a_small_unsteady_run_writes_files_that_read_back() {
+    let out = scratch_dir("cavity");
+    let scene = resolve(
+        "lid-cavity",
+        &[
+            "level=1".into(),
+            "time.t-end=0.3".into(),
+            // a fixed step: dt-max = dt
+            "time.adaptive.dt-max=0.1".into(),
+            "output.every=1".into(),
+        ],
+    )
+    .unwrap();
+    let summary = run(
+        &scene,
+        &RunOptions {
+            out: out.clone(),
+            progress: false,
+            verbose: false,
+        },
+    )
+    .unwrap();
+    assert!(summary.failure.is_none(), "{:?}", summary.failure);
+    assert_eq!(summary.steps, 3);
+    assert_eq!(summary.t, 0.3);
+
+    let pvd = read_pvd(out.join("lid-cavity.pvd")).unwrap();
+    let times: Vec<f64> = pvd.iter().map(|(t, _)| *t).collect();
+    assert_eq!(times.len(), 4);
+    assert!((times[3] - 0.3).abs() < 1e-12, "{times:?}");
+    let last = read_vtu(out.join(&pvd[3].1)).unwrap();
+    let velocity = last.point_array("velocity").expect("velocity written");
+    assert_eq!(velocity.components, 3);
+    assert!(last.cell_array("p").is_some());
+    // the lid moves the fluid: a non-zero velocity somewhere inside
+    assert!(velocity.values.iter().any(|v| v.abs() > 1e-3));
+
+    let csv = std::fs::read_to_string(out.join("lid-cavity.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], "t,step,dt,newton_iters,u1_centre,u2_centre");
+    assert_eq!(lines.len(), 5);
+    let last_row: Vec<f64> = lines[4].split(',').map(|v| v.parse().unwrap()).collect();
+    assert_eq!(last_row[1], 3.0);
+    assert!(last_row[3] >= 1.0, "Newton iterations counted");
+    assert!(last_row[4].is_finite());
+
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("lid-cavity.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["status"], "complete");
+    assert_eq!(json["rows"].as_array().unwrap().len(), 4);
+    assert_eq!(json["rows"][3]["step"], 3);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn a_steady_scene_solves_once_and_reproduces_poiseuille() {
+    let out = scratch_dir("channel");
+    let scene = resolve("channel", &["level=1".into()]).unwrap();
+    let summary = run(
+        &scene,
+        &RunOptions {
+            out: out.clone(),
+            progress: false,
+            verbose: false,
+        },
+    )
+    .unwrap();
+    assert!(summary.failure.is_none());
+    let value = |c: &str| summary.last.iter().find(|(k, _)| k == c).unwrap().1;
+    // Q2/P1 contains the Poiseuille solution: exact to round-off, Δp = 8 ν Um · 2
+    assert!(value("err_u_l2") < 1e-10, "{}", value("err_u_l2"));
+    assert!((value("dp") - 1.6).abs() < 1e-9, "{}", value("dp"));
+    assert_eq!(read_pvd(out.join("channel.pvd")).unwrap().len(), 1);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The lid is still for 4 steps (nothing to solve), then jumps to a speed that Newton cannot
+/// handle in 4 iterations on this mesh: the run stops at step 5 with exit code 3, and the
+/// collection and the time series hold steps 0–4.
+#[test]
+fn a_failing_run_exits_3_and_keeps_its_output_up_to_the_last_good_step() {
+    let dir = scratch_dir("fail");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = GOOD
+        .replace("16*x^2*(1-x)^2", "16*x^2*(1-x)^2*1000*((t-0.45) max 0)")
+        .replace("t-end = 0.3", "t-end = 2.0\n[newton]\nmax-iterations = 4");
+    let path = dir.join("jump.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = dir.join("out");
+    let code = run_scene(&RunArgs {
+        scene: path.display().to_string(),
+        level: None,
+        out: Some(out.clone()),
+        set: vec![],
+        verbose: false,
+    })
+    .unwrap();
+    assert_eq!(
+        format!("{code:?}"),
+        format!("{:?}", std::process::ExitCode::from(EXIT_RUN_FAILED))
+    );
+    let pvd = read_pvd(out.join("jump.pvd")).unwrap();
+    assert_eq!(pvd.len(), 5);
+    for (_, f) in &pvd {
+        assert!(read_vtu(out.join(f)).is_ok(), "{f}");
+    }
+    let csv = std::fs::read_to_string(out.join("jump.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 5);
+    assert!(csv.lines().last().unwrap().starts_with("4e-1,4,"));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("jump.json")).unwrap()).unwrap();
+    assert_eq!(json["status"], "failed");
+    assert!(json["failure"]
+        .as_str()
+        .unwrap()
+        .starts_with("step 5 from t = 0.4"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
