@@ -576,6 +576,11 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
             ));
             break;
         }
+        let on_grid = ts.t_start + state.steps as f64 * ts.dt;
+        if ts.adaptive.is_none() && (state.t - on_grid).abs() <= 1e-9 * ts.dt {
+            // fixed steps: tⁿ = t₀ + n Δt, not the sum of the Δt (which drifts by round-off)
+            state.t = on_grid;
+        }
         if (state.t - ts.t_end).abs() <= 1e-9 * ts.dt {
             // summed step sizes drift by round-off: end exactly on t-end
             state.t = ts.t_end;
