@@ -288,3 +288,45 @@ fn a_failing_run_exits_3_and_keeps_its_output_up_to_the_last_good_step() {
         .starts_with("step 5 from t = 0.4"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The annotated scene in README.md is a valid scene.
+#[test]
+fn the_readme_example_scene_parses() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md")).unwrap();
+    let start = readme
+        .find("A scene file, annotated:")
+        .expect("README has the annotated scene");
+    let body = &readme[start..];
+    let open = body.find("```toml\n").unwrap() + "```toml\n".len();
+    let close = open + body[open..].find("```").unwrap();
+    let scene = load_str(&body[open..close], "readme", "README.md", None, &[])
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(scene.time.as_ref().unwrap().adaptive.is_some());
+    assert_eq!(scene.diagnostic_columns(), ["dp", "err_u"]);
+}
+
+/// `gmsh = "file.msh"` is read relative to the scene file; its physical groups are the
+/// boundary names.
+#[test]
+fn a_gmsh_mesh_is_found_beside_the_scene_file() {
+    let dir = scratch_dir("gmsh");
+    std::fs::create_dir_all(&dir).unwrap();
+    let msh = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../solver/tests/data/square_2x2_v41.msh"
+    );
+    std::fs::copy(msh, dir.join("square.msh")).unwrap();
+    let text = GOOD.replace("geometry = \"unit-square\"", "gmsh = \"square.msh\"");
+    let path = dir.join("sq.toml");
+    std::fs::write(&path, &text).unwrap();
+    let scene = resolve(path.to_str().unwrap(), &[]).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(scene.coarse_mesh.n_cells(), 4);
+    let missing = text.replace("square.msh", "nowhere.msh");
+    std::fs::write(&path, &missing).unwrap();
+    let e = resolve(path.to_str().unwrap(), &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains(": mesh.gmsh: "), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
