@@ -405,7 +405,16 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
         rho: physics.rho,
     };
     let pb = if opts.progress {
-        crate::suites::progress(1000, &scene.name)
+        let pb = crate::suites::progress(1000, &scene.name);
+        // the bar measures simulated time: show a percentage, not the per-mille ticks
+        pb.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{prefix:>14} [{bar:30}] {percent:>3}% {elapsed_precise} {msg}",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
+        pb
     } else {
         indicatif::ProgressBar::hidden()
     };
