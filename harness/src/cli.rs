@@ -343,7 +343,8 @@ pub fn run_scene(args: &RunArgs) -> CliResult {
         .map(|(c, v)| format!("{c} = {v:.6e}"))
         .collect();
     eprintln!(
-        "{}: level {}, {} dofs, {} steps, {} Newton iterations, t = {}, {:.2} s; last: {}",
+        "{}: level {}, {} dofs, {} steps, {} Newton iterations, t = {}, {:.2} s \
+         (assembly {:.2} s, factorisation {:.2} s, solves {:.2} s); last: {}",
         scene.name,
         scene.level(),
         summary.ndof,
@@ -351,6 +352,9 @@ pub fn run_scene(args: &RunArgs) -> CliResult {
         summary.newton_iterations,
         summary.t,
         summary.wall_s,
+        summary.assemble_s,
+        summary.factor_s,
+        summary.solve_s,
         last.join(", ")
     );
     eprintln!(

@@ -57,6 +57,10 @@ pub struct RunSummary {
     pub ndof: usize,
     pub steps: usize,
     pub newton_iterations: usize,
+    /// Seconds in Newton's assembly, factorisations and triangular solves.
+    pub assemble_s: f64,
+    pub factor_s: f64,
+    pub solve_s: f64,
     /// The time reached.
     pub t: f64,
     pub wall_s: f64,
@@ -427,10 +431,14 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
         let mut series = TimeSeries::create(&opts.out, scene, ndof)?;
         let mut solver = make_solver(&f.newton.linear_solver, &disc.assembler.dofs)?;
         pb.set_message("steady Newton solve");
-        let (failure, iterations) = match steady.solve_on(&disc, &mut x, solver.as_mut()) {
-            Ok(rep) => (None, rep.iterations),
-            Err(e) => (Some(format!("steady solve failed: {e}")), 0),
+        let (failure, rep) = match steady.solve_on(&disc, &mut x, solver.as_mut()) {
+            Ok(rep) => (None, rep),
+            Err(e) => (
+                Some(format!("steady solve failed: {e}")),
+                Default::default(),
+            ),
         };
+        let iterations = rep.iterations;
         if failure.is_none() {
             let mut row = vec![0.0, 0.0, 0.0, iterations as f64];
             row.extend(outputs.diagnostics(&disc.assembler, &steady.kernel(), &x, &[], 0.0));
@@ -450,6 +458,9 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
             ndof,
             steps: 0,
             newton_iterations: iterations,
+            assemble_s: rep.assemble_s + disc.setup_s,
+            factor_s: rep.factor_s,
+            solve_s: rep.solve_s,
             t: 0.0,
             wall_s: start.elapsed().as_secs_f64(),
             last: series.last(),
@@ -501,7 +512,9 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let mut series = TimeSeries::create(&opts.out, scene, ndof)?;
     let mut solver = make_solver(&f.newton.linear_solver, state.dofs())?;
     let steady_kernel = steady.kernel();
-    let finish = |series: &TimeSeries, failure: Option<String>, state_t: f64, steps, iters| {
+    let finish = |series: &TimeSeries,
+                  failure: Option<String>,
+                  state: &eulerfsi::unsteady::UnsteadyState| {
         series.write_json(
             if failure.is_some() {
                 "failed"
@@ -512,9 +525,12 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
         )?;
         Ok::<_, RunError>(RunSummary {
             ndof,
-            steps,
-            newton_iterations: iters,
-            t: state_t,
+            steps: state.steps,
+            newton_iterations: state.newton_iterations,
+            assemble_s: state.assemble_s,
+            factor_s: state.factor_s,
+            solve_s: state.solve_s,
+            t: state.t,
             wall_s: start.elapsed().as_secs_f64(),
             last: series.last(),
             failure,
@@ -531,9 +547,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
             let mut s = finish(
                 &series,
                 Some(format!("the steady initial state could not be solved: {e}")),
-                t0,
-                0,
-                0,
+                &state,
             )?;
             s.pvd = outputs.pvd.as_ref().map(|p| p.path().to_path_buf());
             return Ok(s);
@@ -630,13 +644,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
         outputs.vtk(&state.assembler, &state.x, state.t)?;
     }
     pb.finish_and_clear();
-    let mut s = finish(
-        &series,
-        failure,
-        state.t,
-        state.steps,
-        state.newton_iterations,
-    )?;
+    let mut s = finish(&series, failure, &state)?;
     s.pvd = outputs.pvd.as_ref().map(|p| p.path().to_path_buf());
     Ok(s)
 }
