@@ -10,7 +10,50 @@
 
 use std::collections::BTreeMap;
 
-use exmex::{Express, FlatEx};
+use exmex::{Express, FlatEx, FloatOpsFactory, MatchLiteral};
+
+/// Number literals with an optional exponent (`0.41`, `.5`, `1e-3`, `2.5E+2`): exmex's
+/// default matcher knows no exponents, and scene files write small numbers that way.
+#[derive(Clone, Debug, Default, PartialEq, Eq, PartialOrd, Ord)]
+pub struct DecimalLiteral;
+
+impl MatchLiteral for DecimalLiteral {
+    fn is_literal(text: &str) -> Option<&str> {
+        let b = text.as_bytes();
+        let digits = |mut i: usize| {
+            while i < b.len() && b[i].is_ascii_digit() {
+                i += 1;
+            }
+            i
+        };
+        let int_end = digits(0);
+        let mut end = int_end;
+        if end < b.len() && b[end] == b'.' {
+            let frac_end = digits(end + 1);
+            if int_end == 0 && frac_end == end + 1 {
+                return None; // a lone "."
+            }
+            end = frac_end;
+        }
+        if end == 0 {
+            return None;
+        }
+        if end < b.len() && (b[end] == b'e' || b[end] == b'E') {
+            let mut i = end + 1;
+            if i < b.len() && (b[i] == b'+' || b[i] == b'-') {
+                i += 1;
+            }
+            let exp_end = digits(i);
+            // "2e" followed by no digits: the number is 2 (and e is Euler's number after it)
+            if exp_end > i {
+                end = exp_end;
+            }
+        }
+        Some(&text[..end])
+    }
+}
+
+type Expression = FlatEx<f64, FloatOpsFactory<f64>, DecimalLiteral>;
 
 /// Why a formula was rejected.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -41,7 +84,7 @@ enum Slot {
 pub struct Formula {
     text: String,
     /// Boxed: exmex keeps its nodes in large inline arrays (~20 kB per expression).
-    expr: Box<FlatEx<f64>>,
+    expr: Box<Expression>,
     /// One slot per variable of `expr`, in exmex's (sorted) variable order.
     slots: Vec<Slot>,
 }
@@ -52,7 +95,7 @@ pub const COORDINATES: [&str; 3] = ["x", "y", "t"];
 impl Formula {
     /// Parses `text`; names other than x, y, t and `pi` are looked up in `parameters`.
     pub fn compile(text: &str, parameters: &BTreeMap<String, f64>) -> Result<Self, FormulaError> {
-        let expr = exmex::parse::<f64>(text).map_err(|e| FormulaError::Syntax {
+        let expr = Expression::parse(text).map_err(|e| FormulaError::Syntax {
             text: text.to_string(),
             message: e.msg().to_string(),
         })?;
@@ -183,6 +226,14 @@ mod tests {
             1.0
         );
         assert_eq!(Formula::constant("2*Um/3", &params()).unwrap(), 1.0);
+        for (text, value) in [
+            ("1e-3", 1e-3),
+            ("2.5E+2*2", 500.0),
+            (".5", 0.5),
+            ("3.", 3.0),
+        ] {
+            assert_eq!(Formula::constant(text, &params()).unwrap(), value, "{text}");
+        }
     }
 
     #[test]
