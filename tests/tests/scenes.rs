@@ -330,3 +330,51 @@ fn a_gmsh_mesh_is_found_beside_the_scene_file() {
     assert!(e.contains(": mesh.gmsh: "), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+fn run_quiet(scene: &Scene, test: &str) -> eulerfsi_harness::scene::run::RunSummary {
+    let out = scratch_dir(test);
+    let s = run(
+        scene,
+        &RunOptions {
+            out: out.clone(),
+            progress: false,
+            verbose: false,
+        },
+    )
+    .unwrap();
+    let _ = std::fs::remove_dir_all(&out);
+    s
+}
+
+fn column(s: &eulerfsi_harness::scene::run::RunSummary, c: &str) -> f64 {
+    s.last.iter().find(|(k, _)| k == c).unwrap().1
+}
+
+/// The scene's force and pressure diagnostics are the DFG suite's: same mesh, same
+/// volume formulation, same probes.
+#[test]
+fn the_dfg_2d1_scene_gives_the_suites_values() {
+    let scene = resolve("dfg-2d1", &["level=1".into()]).unwrap();
+    let s = run_quiet(&scene, "dfg");
+    let v = eulerfsi_harness::suites::dfg::solve_level(1, "faer+sc", false).unwrap();
+    for (c, reference) in [("cd", v.cd), ("cl", v.cl), ("dp", v.dp)] {
+        let ours = column(&s, c);
+        assert!(
+            ((ours - reference) / reference).abs() < 1e-8,
+            "{c}: scene {ours}, suite {reference}"
+        );
+    }
+    assert_eq!(s.ndof, v.ndof);
+}
+
+/// The equations are solved in kinematic form: ρ scales the reported pressure, not the flow.
+#[test]
+fn rho_scales_the_reported_pressure_only() {
+    let base = run_quiet(&resolve("channel", &["level=1".into()]).unwrap(), "rho1");
+    let heavy = run_quiet(
+        &resolve("channel", &["level=1".into(), "physics.rho=2".into()]).unwrap(),
+        "rho2",
+    );
+    assert!((column(&heavy, "dp") - 2.0 * column(&base, "dp")).abs() < 1e-9);
+    assert!(column(&heavy, "err_u_l2") < 1e-10);
+}
