@@ -16,6 +16,7 @@ pub mod particle_plots;
 pub mod plots;
 pub mod report;
 pub mod results;
+pub mod scene;
 pub mod suites;
 
 use results::SuiteResult;

@@ -43,6 +43,11 @@ enum Command {
         #[arg(long, default_value = "mms-ns")]
         problem: String,
     },
+    /// List the built-in scenes.
+    Scenes,
+    /// Run a scene (built-in name or scene file): VTK output and a CSV/JSON time series;
+    /// exit 3 when a step cannot be solved.
+    Run(cli::RunArgs),
 }
 
 fn main() -> ExitCode {
@@ -60,6 +65,8 @@ fn main() -> ExitCode {
             out,
             problem,
         } => cli::export_matrix(level, &out, &problem),
+        Command::Scenes => cli::list_scenes(),
+        Command::Run(args) => cli::run_scene(&args),
     };
     match outcome {
         Ok(code) => code,
