@@ -186,7 +186,7 @@ impl CellLevelSet {
                 }
             }
             let gg = g[0] * g[0] + g[1] * g[1];
-            if !(gg > 0.0) {
+            if gg.is_nan() || gg <= 0.0 {
                 return None;
             }
             let gn = gg.sqrt();

@@ -117,10 +117,9 @@ pub fn initialise(dofs: &DofMap, x: &mut [f64], disks: &[Disk]) -> Result<(), Le
             "no disk to initialise from".into(),
         ));
     }
-    if let Some(d) = disks
-        .iter()
-        .find(|d| !(d.radius > 0.0) || !d.centre.iter().all(|c| c.is_finite()))
-    {
+    if let Some(d) = disks.iter().find(|d| {
+        !(d.radius.is_finite() && d.radius > 0.0 && d.centre.iter().all(|c| c.is_finite()))
+    }) {
         return Err(LevelSetError::Parameter(format!(
             "disk {d:?} needs a positive radius and a finite centre"
         )));
@@ -346,9 +345,9 @@ pub enum Reinitialisation {
 impl Reinitialisation {
     fn validate(&self) -> Result<(), LevelSetError> {
         match *self {
-            Reinitialisation::BruteForce { subdivisions } if subdivisions == 0 => Err(
-                LevelSetError::Parameter("brute-force redistancing needs ≥ 1 subdivision".into()),
-            ),
+            Reinitialisation::BruteForce { subdivisions: 0 } => Err(LevelSetError::Parameter(
+                "brute-force redistancing needs ≥ 1 subdivision".into(),
+            )),
             Reinitialisation::Implicit { lambda } if !(lambda >= 0.0 && lambda.is_finite()) => {
                 Err(LevelSetError::Parameter(format!(
                     "implicit reinitialisation needs λ ≥ 0, got {lambda}"
@@ -835,6 +834,79 @@ mod tests {
                 assert_eq!(r[i], 0.0);
             }
         }
+    }
+
+    /// The kernel composed into a multi-field system (velocity as unknowns, φ not the first
+    /// field) gives the same step as the standalone driver: with the u, p rows constrained
+    /// the monolithic Newton step changes φ alone.
+    #[test]
+    fn composed_kernel_matches_the_standalone_driver() {
+        let mesh = QuadMesh::distorted_unit_square(3);
+        let dofs = full_dofs(&mesh);
+        let mut x = vec![0.0; dofs.n_dofs];
+        initialise(
+            &dofs,
+            &mut x,
+            &[Disk {
+                centre: [0.5, 0.45],
+                radius: 0.2,
+            }],
+        )
+        .unwrap();
+        let u1: Vec<f64> = dofs.q2_coords.iter().map(|p| 0.5 - p[1]).collect();
+        let u2: Vec<f64> = dofs.q2_coords.iter().map(|p| p[0] * p[0] - 0.3).collect();
+        let (f1, f2) = (dofs.field("u1").unwrap(), dofs.field("u2").unwrap());
+        x[f1.offset..f1.offset + f1.len].copy_from_slice(&u1);
+        x[f2.offset..f2.offset + f2.len].copy_from_slice(&u2);
+        let k = 0.05;
+        let stab = Stabilisation::Supg { delta: 1.0 };
+        // standalone
+        let mut standalone = x.clone();
+        let options = TransportOptions {
+            inflow: Inflow::Free,
+            stabilisation: stab,
+            ..TransportOptions::crank_nicolson(k)
+        };
+        let mut t = LevelSetTransport::new(&mesh, options, default_solver()).unwrap();
+        t.set_velocity(&u1, &u2).unwrap();
+        t.step(&mesh, &dofs, &mut standalone).unwrap();
+        // composed: the same kernel on the full dof map
+        let mut asm = Assembler::new(&mesh, dofs.clone(), QuadratureRule::gauss_square(4));
+        let phi = phi_field(&dofs).unwrap().clone();
+        let others: Vec<usize> = (0..dofs.n_dofs)
+            .filter(|i| !(phi.offset..phi.offset + phi.len).contains(i))
+            .collect();
+        asm.set_constrained(&others);
+        let kernel = TransportKernel {
+            local_len: dofs.local_len(),
+            phi_local: phi.local_offset,
+            velocity: Velocity::Unknowns {
+                u1_local: f1.local_offset,
+                u2_local: f2.local_offset,
+            },
+            step: k,
+            theta: 0.5,
+            stabilisation: stab,
+            penalty: None,
+        };
+        let mut r = vec![0.0; dofs.n_dofs];
+        let mut jac = asm.new_matrix();
+        asm.residual_and_jacobian_with_old(&kernel, &x, &x, &mut r, &mut jac);
+        let mut lu = default_solver();
+        lu.factor(&jac).unwrap();
+        lu.solve_in_place(&mut r).unwrap();
+        let composed: Vec<f64> = x.iter().zip(&r).map(|(a, d)| a - d).collect();
+        let worst = composed
+            .iter()
+            .zip(&standalone)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-12, "composed and standalone differ by {worst}");
+        // and φ did move
+        let moved = (phi.offset..phi.offset + phi.len)
+            .map(|i| (composed[i] - x[i]).abs())
+            .fold(0.0, f64::max);
+        assert!(moved > 1e-3);
     }
 
     struct Rotation {
