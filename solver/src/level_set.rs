@@ -404,13 +404,32 @@ pub fn reinitialise(
                 .iter()
                 .map(|s| (s.cell, CellLevelSet::new(mesh, dofs, phi, s.cell)))
                 .collect();
+            let groups = segment_groups(&segments);
+            let mut bounds = vec![0.0; groups.len()];
             for (v, p) in phi.iter_mut().zip(&dofs.q2_coords) {
+                // groups (the segments of one cell) by the lower bound |p − c| − r of their
+                // bounding circle: the nearest first, then only those that can still win
+                let mut first = 0;
+                for (g, grp) in groups.iter().enumerate() {
+                    bounds[g] = (p[0] - grp.centre[0]).hypot(p[1] - grp.centre[1]) - grp.radius;
+                    if bounds[g] < bounds[first] {
+                        first = g;
+                    }
+                }
                 let (mut best, mut at) = (f64::INFINITY, 0);
-                for (k, s) in segments.iter().enumerate() {
-                    let d = s.distance(*p);
-                    if d < best {
-                        best = d;
-                        at = k;
+                let visit = |g: usize, best: &mut f64, at: &mut usize| {
+                    for k in groups[g].range.clone() {
+                        let d = segments[k].distance(*p);
+                        if d < *best {
+                            *best = d;
+                            *at = k;
+                        }
+                    }
+                };
+                visit(first, &mut best, &mut at);
+                for g in 0..groups.len() {
+                    if g != first && bounds[g] < best {
+                        visit(g, &mut best, &mut at);
                     }
                 }
                 // the chord is within O(h_sub²) of the curve; the foot point on the Q2 zero
@@ -454,6 +473,44 @@ pub enum Inflow {
     HoldOld,
     /// Nothing imposed.
     Free,
+}
+
+/// A run of consecutive segments (those of one cell) with a circle that contains them.
+struct SegmentGroup {
+    range: std::ops::Range<usize>,
+    centre: [f64; 2],
+    radius: f64,
+}
+
+/// Groups the segments cell by cell (they are produced cell after cell), for the pruning
+/// of brute-force redistancing: a node at distance ≥ best from a group's circle need not
+/// look at its segments. With G cut cells this makes the O(N·M) loop O(N·(G + M/G·few)).
+fn segment_groups(segments: &[crate::interface::Segment]) -> Vec<SegmentGroup> {
+    let mut groups = Vec::new();
+    let mut start = 0;
+    while start < segments.len() {
+        let cell = segments[start].cell;
+        let mut end = start;
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        while end < segments.len() && segments[end].cell == cell {
+            for q in [segments[end].a, segments[end].b] {
+                for d in 0..2 {
+                    lo[d] = lo[d].min(q[d]);
+                    hi[d] = hi[d].max(q[d]);
+                }
+            }
+            end += 1;
+        }
+        let centre = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
+        let radius = 0.5 * (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
+        groups.push(SegmentGroup {
+            range: start..end,
+            centre,
+            radius,
+        });
+        start = end;
+    }
+    groups
 }
 
 /// Options of the standalone transport.
