@@ -7,7 +7,9 @@
 //! One module per idea: [`mesh`] (quadrilateral meshes and hierarchical refinement),
 //! [`quadrature`], [`element`] (Q2 and non-parametric P1disc) and [`geometry`] (the cell
 //! map), [`dofmap`] and [`assembly`], the physics terms ([`navier_stokes`]), [`newton`],
-//! [`linsolve`] (sparse LU back ends behind one trait), [`flow`] (a steady flow problem), [`forces`] (drag and lift)
+//! [`linsolve`] (sparse LU back ends behind one trait), [`flow`] (a steady flow problem), [`forces`] (drag and lift),
+//! [`level_set`] (the level set φ: transport, reinitialisation) and [`interface`] (its zero
+//! level: polylines, solid area, shape measures)
 //! and [`norms`] (error norms for verification); input and output: [`gmsh`] (quadrilateral
 //! meshes from Gmsh `.msh` files) and [`vtk`] (`.vtu`/`.pvd` files for ParaView).
 
