@@ -337,6 +337,12 @@ pub enum Reinitialisation {
     BruteForce { subdivisions: usize },
     /// Implicit (penalty) reinitialisation, thesis eq. (3.3.4): a term of the transport
     /// step itself (see [`TransportKernel`]), λ in length²/time.
+    ///
+    /// Stability: with n lagged from φⁿ, a perturbation δ of a field with |∇φ| ≠ 1 tilts n
+    /// by ∇δ/|∇φ|, and the term acts on δ as an *explicit* tangential diffusion of strength
+    /// λ(1 − 1/|∇φ|). The step is then stable only for kλ(1 − 1/|∇φ|) ≲ c h² (measured: on
+    /// [−1, 1]² at level 3 with φ = 2x, k = 0.1, λ = 1, round-off grew ×15 per step). For a
+    /// near-distance field (|∇φ| ≈ 1) the limit is loose.
     Implicit { lambda: f64 },
     /// Clipping (thesis §4.2.2, Fig. 59): φ held at ±band outside the band |φ| < band.
     Clipping { band: f64 },
@@ -1139,6 +1145,48 @@ mod tests {
             count(Inflow::Free) > 1,
             "the free inflow boundary did not misbehave"
         );
+    }
+
+    /// The penalty of thesis eq. (3.3.4) alone (u = 0) on a steepened planar distance
+    /// φ = 2x on [−½, ½]²: n = e_x is constant, so φ_t = λ ∂ₓ(∂ₓφ − 1) is a heat equation
+    /// for the excess gradient g = ∂ₓφ − 1 with g = 0 (natural condition) at x = ±½; g
+    /// decays like exp(−λπ²t) and, φ being odd, the interface x = 0 does not move. kλ is kept
+    /// inside the stability limit of the lagged normal (see [`Reinitialisation::Implicit`]).
+    /// (On a disk the term λ∇·n = λ/|x| moves the interface: the drawback the thesis names,
+    /// §3.3.2.)
+    #[test]
+    fn implicit_penalty_relaxes_a_planar_gradient_to_one() {
+        let mesh = QuadMesh::rectangle([-0.5, 0.5], [-0.5, 0.5], 1, 1).refined(3);
+        let dofs = full_dofs(&mesh);
+        let mut x = vec![0.0; dofs.n_dofs];
+        {
+            let phi = phi_nodal_mut(&dofs, &mut x).unwrap();
+            for (v, p) in phi.iter_mut().zip(&dofs.q2_coords) {
+                *v = 2.0 * p[0];
+            }
+        }
+        let options = TransportOptions {
+            reinitialisation: Reinitialisation::Implicit { lambda: 0.05 },
+            ..TransportOptions::crank_nicolson(0.02)
+        };
+        let mut t = LevelSetTransport::new(&mesh, options, default_solver()).unwrap();
+        for _ in 0..500 {
+            t.step(&mesh, &dofs, &mut x).unwrap();
+        }
+        let f = |q: [f64; 2]| crate::probe::evaluate(&mesh, &dofs, &x, PHI, q).unwrap();
+        let e = 1e-4;
+        for px in [-0.4, -0.15, 0.0, 0.22, 0.45] {
+            for py in [-0.35, 0.05, 0.3] {
+                let g = (f([px + e, py]) - f([px - e, py])) / (2.0 * e);
+                // after t = 10, exp(−0.05 π² · 10) ≈ 7e-3 of the slowest mode remains
+                assert!((g - 1.0).abs() < 2e-2, "∂ₓφ = {g} at ({px}, {py})");
+            }
+            assert!(
+                f([0.0, px]).abs() < 1e-10,
+                "the interface moved: φ(0, {px}) = {}",
+                f([0.0, px])
+            );
+        }
     }
 
     #[test]
