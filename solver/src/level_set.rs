@@ -237,6 +237,21 @@ impl TransportKernel<'_> {
     }
 }
 
+impl TransportKernel<'_> {
+    /// τ of the SUPG and of the streamline-diffusion term (one of them zero) for the local
+    /// speed |u| and cell size h, see [`Stabilisation`].
+    #[inline]
+    fn tau(&self, speed: f64, h: f64) -> (f64, f64) {
+        let tau =
+            |delta: f64| delta / ((2.0 / self.step).powi(2) + (2.0 * speed / h).powi(2)).sqrt();
+        match self.stabilisation {
+            Stabilisation::Galerkin => (0.0, 0.0),
+            Stabilisation::Supg { delta } => (tau(delta), 0.0),
+            Stabilisation::StreamlineDiffusion { delta } => (0.0, tau(delta)),
+        }
+    }
+}
+
 impl CellKernel for TransportKernel<'_> {
     fn local_len(&self) -> usize {
         self.local_len
@@ -250,21 +265,6 @@ impl CellKernel for TransportKernel<'_> {
         let (k, theta, p0, nl) = (self.step, self.theta, self.phi_local, self.local_len);
         let area: f64 = ctx.points.iter().map(|p| p.jxw).sum();
         let h = 0.5 * area.sqrt();
-        let (tau_supg, tau_sd) = {
-            let tau = |delta: f64, speed: f64| {
-                delta / ((2.0 / k).powi(2) + (2.0 * speed / h).powi(2)).sqrt()
-            };
-            (
-                move |s: f64| match self.stabilisation {
-                    Stabilisation::Supg { delta } => tau(delta, s),
-                    _ => 0.0,
-                },
-                move |s: f64| match self.stabilisation {
-                    Stabilisation::StreamlineDiffusion { delta } => tau(delta, s),
-                    _ => 0.0,
-                },
-            )
-        };
         let mut jac = jac;
         for (q, pg) in ctx.points.iter().enumerate() {
             let v = &ctx.q2_values[q];
@@ -274,7 +274,7 @@ impl CellKernel for TransportKernel<'_> {
             let (phi_old, dphi_old) = q2_value_and_gradient(ctx.old, p0, v, g);
             let (u_new, u_old) = self.velocities(ctx, x, v);
             let speed = u_old[0].hypot(u_old[1]);
-            let (ts, td) = (tau_supg(speed), tau_sd(speed));
+            let (ts, td) = self.tau(speed, h);
             let adv = k * theta * (u_new[0] * dphi[0] + u_new[1] * dphi[1])
                 + k * (1.0 - theta) * (u_old[0] * dphi_old[0] + u_old[1] * dphi_old[1]);
             let res = phi - phi_old + adv;

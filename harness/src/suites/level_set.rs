@@ -20,7 +20,7 @@ use std::time::Instant;
 use eulerfsi::dofmap::{DofMap, FieldKind};
 use eulerfsi::interface::{interface_polylines, solid_moments, AreaQuadrature, SolidMoments};
 use eulerfsi::level_set::{
-    initialise, phi_nodal, Disk, LevelSetError, LevelSetTransport, Reinitialisation, Stabilisation,
+    initialise, phi_nodal, Disk, LevelSetTransport, Reinitialisation, Stabilisation,
     TransportOptions,
 };
 use eulerfsi::mesh::QuadMesh;
@@ -34,12 +34,6 @@ pub const STEPS: usize = 96;
 
 /// Thesis Table 4.1, A(t = 0) per level (SPEC §4).
 const THESIS_AREA_T0: [(usize, f64); 4] = [(3, 0.7222), (4, 0.7700), (5, 0.7815), (6, 0.7841)];
-
-impl From<LevelSetError> for HarnessError {
-    fn from(e: LevelSetError) -> Self {
-        HarnessError::Other(e.to_string())
-    }
-}
 
 /// The full model's fields (thesis Table 4.1 counts).
 fn full_model(mesh: &QuadMesh) -> DofMap {

@@ -57,6 +57,8 @@ pub enum HarnessError {
     Flow(#[from] FlowError),
     #[error(transparent)]
     Linear(#[from] LinearSolverError),
+    #[error(transparent)]
+    LevelSet(#[from] eulerfsi::level_set::LevelSetError),
     #[error("{0}")]
     Other(String),
 }
