@@ -117,10 +117,9 @@ pub fn initialise(dofs: &DofMap, x: &mut [f64], disks: &[Disk]) -> Result<(), Le
             "no disk to initialise from".into(),
         ));
     }
-    if let Some(d) = disks
-        .iter()
-        .find(|d| !(d.radius > 0.0) || !d.centre.iter().all(|c| c.is_finite()))
-    {
+    if let Some(d) = disks.iter().find(|d| {
+        !(d.radius.is_finite() && d.radius > 0.0 && d.centre.iter().all(|c| c.is_finite()))
+    }) {
         return Err(LevelSetError::Parameter(format!(
             "disk {d:?} needs a positive radius and a finite centre"
         )));
@@ -238,6 +237,21 @@ impl TransportKernel<'_> {
     }
 }
 
+impl TransportKernel<'_> {
+    /// τ of the SUPG and of the streamline-diffusion term (one of them zero) for the local
+    /// speed |u| and cell size h, see [`Stabilisation`].
+    #[inline]
+    fn tau(&self, speed: f64, h: f64) -> (f64, f64) {
+        let tau =
+            |delta: f64| delta / ((2.0 / self.step).powi(2) + (2.0 * speed / h).powi(2)).sqrt();
+        match self.stabilisation {
+            Stabilisation::Galerkin => (0.0, 0.0),
+            Stabilisation::Supg { delta } => (tau(delta), 0.0),
+            Stabilisation::StreamlineDiffusion { delta } => (0.0, tau(delta)),
+        }
+    }
+}
+
 impl CellKernel for TransportKernel<'_> {
     fn local_len(&self) -> usize {
         self.local_len
@@ -251,21 +265,6 @@ impl CellKernel for TransportKernel<'_> {
         let (k, theta, p0, nl) = (self.step, self.theta, self.phi_local, self.local_len);
         let area: f64 = ctx.points.iter().map(|p| p.jxw).sum();
         let h = 0.5 * area.sqrt();
-        let (tau_supg, tau_sd) = {
-            let tau = |delta: f64, speed: f64| {
-                delta / ((2.0 / k).powi(2) + (2.0 * speed / h).powi(2)).sqrt()
-            };
-            (
-                move |s: f64| match self.stabilisation {
-                    Stabilisation::Supg { delta } => tau(delta, s),
-                    _ => 0.0,
-                },
-                move |s: f64| match self.stabilisation {
-                    Stabilisation::StreamlineDiffusion { delta } => tau(delta, s),
-                    _ => 0.0,
-                },
-            )
-        };
         let mut jac = jac;
         for (q, pg) in ctx.points.iter().enumerate() {
             let v = &ctx.q2_values[q];
@@ -275,7 +274,7 @@ impl CellKernel for TransportKernel<'_> {
             let (phi_old, dphi_old) = q2_value_and_gradient(ctx.old, p0, v, g);
             let (u_new, u_old) = self.velocities(ctx, x, v);
             let speed = u_old[0].hypot(u_old[1]);
-            let (ts, td) = (tau_supg(speed), tau_sd(speed));
+            let (ts, td) = self.tau(speed, h);
             let adv = k * theta * (u_new[0] * dphi[0] + u_new[1] * dphi[1])
                 + k * (1.0 - theta) * (u_old[0] * dphi_old[0] + u_old[1] * dphi_old[1]);
             let res = phi - phi_old + adv;
@@ -338,6 +337,12 @@ pub enum Reinitialisation {
     BruteForce { subdivisions: usize },
     /// Implicit (penalty) reinitialisation, thesis eq. (3.3.4): a term of the transport
     /// step itself (see [`TransportKernel`]), λ in length²/time.
+    ///
+    /// Stability: with n lagged from φⁿ, a perturbation δ of a field with |∇φ| ≠ 1 tilts n
+    /// by ∇δ/|∇φ|, and the term acts on δ as an *explicit* tangential diffusion of strength
+    /// λ(1 − 1/|∇φ|). The step is then stable only for kλ(1 − 1/|∇φ|) ≲ c h² (measured: on
+    /// [−1, 1]² at level 3 with φ = 2x, k = 0.1, λ = 1, round-off grew ×15 per step). For a
+    /// near-distance field (|∇φ| ≈ 1) the limit is loose.
     Implicit { lambda: f64 },
     /// Clipping (thesis §4.2.2, Fig. 59): φ held at ±band outside the band |φ| < band.
     Clipping { band: f64 },
@@ -346,9 +351,9 @@ pub enum Reinitialisation {
 impl Reinitialisation {
     fn validate(&self) -> Result<(), LevelSetError> {
         match *self {
-            Reinitialisation::BruteForce { subdivisions } if subdivisions == 0 => Err(
-                LevelSetError::Parameter("brute-force redistancing needs ≥ 1 subdivision".into()),
-            ),
+            Reinitialisation::BruteForce { subdivisions: 0 } => Err(LevelSetError::Parameter(
+                "brute-force redistancing needs ≥ 1 subdivision".into(),
+            )),
             Reinitialisation::Implicit { lambda } if !(lambda >= 0.0 && lambda.is_finite()) => {
                 Err(LevelSetError::Parameter(format!(
                     "implicit reinitialisation needs λ ≥ 0, got {lambda}"
@@ -405,13 +410,32 @@ pub fn reinitialise(
                 .iter()
                 .map(|s| (s.cell, CellLevelSet::new(mesh, dofs, phi, s.cell)))
                 .collect();
+            let groups = segment_groups(&segments);
+            let mut bounds = vec![0.0; groups.len()];
             for (v, p) in phi.iter_mut().zip(&dofs.q2_coords) {
+                // groups (the segments of one cell) by the lower bound |p − c| − r of their
+                // bounding circle: the nearest first, then only those that can still win
+                let mut first = 0;
+                for (g, grp) in groups.iter().enumerate() {
+                    bounds[g] = (p[0] - grp.centre[0]).hypot(p[1] - grp.centre[1]) - grp.radius;
+                    if bounds[g] < bounds[first] {
+                        first = g;
+                    }
+                }
                 let (mut best, mut at) = (f64::INFINITY, 0);
-                for (k, s) in segments.iter().enumerate() {
-                    let d = s.distance(*p);
-                    if d < best {
-                        best = d;
-                        at = k;
+                let visit = |g: usize, best: &mut f64, at: &mut usize| {
+                    for k in groups[g].range.clone() {
+                        let d = segments[k].distance(*p);
+                        if d < *best {
+                            *best = d;
+                            *at = k;
+                        }
+                    }
+                };
+                visit(first, &mut best, &mut at);
+                for g in 0..groups.len() {
+                    if g != first && bounds[g] < best {
+                        visit(g, &mut best, &mut at);
                     }
                 }
                 // the chord is within O(h_sub²) of the curve; the foot point on the Q2 zero
@@ -455,6 +479,44 @@ pub enum Inflow {
     HoldOld,
     /// Nothing imposed.
     Free,
+}
+
+/// A run of consecutive segments (those of one cell) with a circle that contains them.
+struct SegmentGroup {
+    range: std::ops::Range<usize>,
+    centre: [f64; 2],
+    radius: f64,
+}
+
+/// Groups the segments cell by cell (they are produced cell after cell), for the pruning
+/// of brute-force redistancing: a node at distance ≥ best from a group's circle need not
+/// look at its segments. With G cut cells this makes the O(N·M) loop O(N·(G + M/G·few)).
+fn segment_groups(segments: &[crate::interface::Segment]) -> Vec<SegmentGroup> {
+    let mut groups = Vec::new();
+    let mut start = 0;
+    while start < segments.len() {
+        let cell = segments[start].cell;
+        let mut end = start;
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        while end < segments.len() && segments[end].cell == cell {
+            for q in [segments[end].a, segments[end].b] {
+                for d in 0..2 {
+                    lo[d] = lo[d].min(q[d]);
+                    hi[d] = hi[d].max(q[d]);
+                }
+            }
+            end += 1;
+        }
+        let centre = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
+        let radius = 0.5 * (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
+        groups.push(SegmentGroup {
+            range: start..end,
+            centre,
+            radius,
+        });
+        start = end;
+    }
+    groups
 }
 
 /// Options of the standalone transport.
@@ -837,6 +899,79 @@ mod tests {
         }
     }
 
+    /// The kernel composed into a multi-field system (velocity as unknowns, φ not the first
+    /// field) gives the same step as the standalone driver: with the u, p rows constrained
+    /// the monolithic Newton step changes φ alone.
+    #[test]
+    fn composed_kernel_matches_the_standalone_driver() {
+        let mesh = QuadMesh::distorted_unit_square(3);
+        let dofs = full_dofs(&mesh);
+        let mut x = vec![0.0; dofs.n_dofs];
+        initialise(
+            &dofs,
+            &mut x,
+            &[Disk {
+                centre: [0.5, 0.45],
+                radius: 0.2,
+            }],
+        )
+        .unwrap();
+        let u1: Vec<f64> = dofs.q2_coords.iter().map(|p| 0.5 - p[1]).collect();
+        let u2: Vec<f64> = dofs.q2_coords.iter().map(|p| p[0] * p[0] - 0.3).collect();
+        let (f1, f2) = (dofs.field("u1").unwrap(), dofs.field("u2").unwrap());
+        x[f1.offset..f1.offset + f1.len].copy_from_slice(&u1);
+        x[f2.offset..f2.offset + f2.len].copy_from_slice(&u2);
+        let k = 0.05;
+        let stab = Stabilisation::Supg { delta: 1.0 };
+        // standalone
+        let mut standalone = x.clone();
+        let options = TransportOptions {
+            inflow: Inflow::Free,
+            stabilisation: stab,
+            ..TransportOptions::crank_nicolson(k)
+        };
+        let mut t = LevelSetTransport::new(&mesh, options, default_solver()).unwrap();
+        t.set_velocity(&u1, &u2).unwrap();
+        t.step(&mesh, &dofs, &mut standalone).unwrap();
+        // composed: the same kernel on the full dof map
+        let mut asm = Assembler::new(&mesh, dofs.clone(), QuadratureRule::gauss_square(4));
+        let phi = phi_field(&dofs).unwrap().clone();
+        let others: Vec<usize> = (0..dofs.n_dofs)
+            .filter(|i| !(phi.offset..phi.offset + phi.len).contains(i))
+            .collect();
+        asm.set_constrained(&others);
+        let kernel = TransportKernel {
+            local_len: dofs.local_len(),
+            phi_local: phi.local_offset,
+            velocity: Velocity::Unknowns {
+                u1_local: f1.local_offset,
+                u2_local: f2.local_offset,
+            },
+            step: k,
+            theta: 0.5,
+            stabilisation: stab,
+            penalty: None,
+        };
+        let mut r = vec![0.0; dofs.n_dofs];
+        let mut jac = asm.new_matrix();
+        asm.residual_and_jacobian_with_old(&kernel, &x, &x, &mut r, &mut jac);
+        let mut lu = default_solver();
+        lu.factor(&jac).unwrap();
+        lu.solve_in_place(&mut r).unwrap();
+        let composed: Vec<f64> = x.iter().zip(&r).map(|(a, d)| a - d).collect();
+        let worst = composed
+            .iter()
+            .zip(&standalone)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-12, "composed and standalone differ by {worst}");
+        // and φ did move
+        let moved = (phi.offset..phi.offset + phi.len)
+            .map(|i| (composed[i] - x[i]).abs())
+            .fold(0.0, f64::max);
+        assert!(moved > 1e-3);
+    }
+
     struct Rotation {
         centroid_error: f64,
         area_change: f64,
@@ -1010,6 +1145,48 @@ mod tests {
             count(Inflow::Free) > 1,
             "the free inflow boundary did not misbehave"
         );
+    }
+
+    /// The penalty of thesis eq. (3.3.4) alone (u = 0) on a steepened planar distance
+    /// φ = 2x on [−½, ½]²: n = e_x is constant, so φ_t = λ ∂ₓ(∂ₓφ − 1) is a heat equation
+    /// for the excess gradient g = ∂ₓφ − 1 with g = 0 (natural condition) at x = ±½; g
+    /// decays like exp(−λπ²t) and, φ being odd, the interface x = 0 does not move. kλ is kept
+    /// inside the stability limit of the lagged normal (see [`Reinitialisation::Implicit`]).
+    /// (On a disk the term λ∇·n = λ/|x| moves the interface: the drawback the thesis names,
+    /// §3.3.2.)
+    #[test]
+    fn implicit_penalty_relaxes_a_planar_gradient_to_one() {
+        let mesh = QuadMesh::rectangle([-0.5, 0.5], [-0.5, 0.5], 1, 1).refined(3);
+        let dofs = full_dofs(&mesh);
+        let mut x = vec![0.0; dofs.n_dofs];
+        {
+            let phi = phi_nodal_mut(&dofs, &mut x).unwrap();
+            for (v, p) in phi.iter_mut().zip(&dofs.q2_coords) {
+                *v = 2.0 * p[0];
+            }
+        }
+        let options = TransportOptions {
+            reinitialisation: Reinitialisation::Implicit { lambda: 0.05 },
+            ..TransportOptions::crank_nicolson(0.02)
+        };
+        let mut t = LevelSetTransport::new(&mesh, options, default_solver()).unwrap();
+        for _ in 0..500 {
+            t.step(&mesh, &dofs, &mut x).unwrap();
+        }
+        let f = |q: [f64; 2]| crate::probe::evaluate(&mesh, &dofs, &x, PHI, q).unwrap();
+        let e = 1e-4;
+        for px in [-0.4, -0.15, 0.0, 0.22, 0.45] {
+            for py in [-0.35, 0.05, 0.3] {
+                let g = (f([px + e, py]) - f([px - e, py])) / (2.0 * e);
+                // after t = 10, exp(−0.05 π² · 10) ≈ 7e-3 of the slowest mode remains
+                assert!((g - 1.0).abs() < 2e-2, "∂ₓφ = {g} at ({px}, {py})");
+            }
+            assert!(
+                f([0.0, px]).abs() < 1e-10,
+                "the interface moved: φ(0, {px}) = {}",
+                f([0.0, px])
+            );
+        }
     }
 
     #[test]

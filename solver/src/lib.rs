@@ -8,7 +8,11 @@
 //! [`quadrature`], [`element`] (Q2 and non-parametric P1disc) and [`geometry`] (the cell
 //! map), [`dofmap`] and [`assembly`], the physics terms ([`navier_stokes`]), [`newton`],
 //! [`linsolve`] (sparse LU back ends behind one trait), [`flow`] (a steady flow problem),
-//! [`unsteady`] with [`time_scheme`] and [`step_control`] (Newton-driven adaptive Δt), [`forces`] (drag and lift)
+//! [`unsteady`] with [`time_scheme`] and [`step_control`] (Newton-driven adaptive Δt),
+//! [`forces`] (drag and lift), [`elastic`] (the B-tensor and neo-Hookean solid terms) with
+//! [`fluid_solid`] (the coupled fluid–elastic time stepping), [`level_set`] (the level set
+//! φ: transport, reinitialisation) and [`interface`] (its zero level: polylines, solid area,
+//! shape measures)
 //! and [`norms`] (error norms for verification); input and output: [`gmsh`] (quadrilateral
 //! meshes from Gmsh `.msh` files) and [`vtk`] (`.vtu`/`.pvd` files for ParaView).
 

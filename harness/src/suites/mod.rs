@@ -63,6 +63,8 @@ pub enum HarnessError {
     Linear(#[from] LinearSolverError),
     #[error(transparent)]
     FluidSolid(#[from] eulerfsi::fluid_solid::FluidSolidError),
+    #[error(transparent)]
+    LevelSet(#[from] eulerfsi::level_set::LevelSetError),
     #[error("{0}")]
     Other(String),
 }
