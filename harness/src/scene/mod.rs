@@ -12,10 +12,23 @@
 //! cells = [4, 1]                 # annulus: r-inner, r-outer, cells = [sectors, rings]
 //!
 //! [physics]
-//! model = "navier-stokes"        # or "stokes" (issue #4 adds "elastic")
+//! model = "navier-stokes"        # or "stokes", or "elastic" (below)
 //! nu = 0.1                       # kinematic viscosity
 //! rho = 1                        # density: scales the reported pressures and forces
 //! viscous = "gradient"           # or "symmetric" (2ν D(u):D(v))
+//!
+//! # model = "elastic" (SPEC §1, issue #4) also takes:
+//! #   shear-modulus = 4            # G of the neo-Hookean solid (required)
+//! #   formulation = "thesis"       # | "thesis-sharp" | "blended"
+//! #   epsilon-cells = 1.5          # smoothing width in cells (ε = epsilon-cells·h)
+//! # and needs at least one
+//! # [[solid]]
+//! # centre = [0, 0]
+//! # radius = 0.5
+//! # with an optional
+//! # [level-set]                    # stabilisation = "galerkin" | "supg" (delta = 1)
+//! # reinitialisation = "none"      # | "brute-force" (subdivisions = 8)
+//! #                                #   | "clipping" (band = 0.2) | "implicit" (lambda = 0.01)
 //!
 //! [parameters]                   # names usable in every formula
 //! Um = 1.5
@@ -43,7 +56,7 @@
 //! fields = ["velocity", "pressure", "speed"]
 //!
 //! [[diagnostics]]                # columns of the CSV/JSON time series
-//! type = "force"                 # force | pressure-difference | probe | l2-error
+//! type = "force"                 # force | pressure-difference | probe | l2-error | shape
 //! boundary = "cylinder"
 //! columns = ["cd", "cl"]
 //! coefficient = { u-mean = "2*Um/3", length = 0.1 }   # C = 2F/(ρ Ū² L)
@@ -58,6 +71,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use eulerfsi::level_set::{Disk, Reinitialisation, Stabilisation};
 use eulerfsi::mesh::QuadMesh;
 use eulerfsi::navier_stokes::ViscousForm;
 use eulerfsi::time_scheme::TimeScheme;
@@ -66,7 +80,7 @@ use serde::{Deserialize, Deserializer};
 use formula::{Formula, FormulaError, VectorFormula};
 
 /// The scenes shipped with the binary (`harness/scenes/*.toml`).
-pub const BUILTIN: [(&str, &str); 5] = [
+pub const BUILTIN: [(&str, &str); 6] = [
     ("dfg-2d1", include_str!("../../scenes/dfg-2d1.toml")),
     ("dfg-2d2", include_str!("../../scenes/dfg-2d2.toml")),
     ("lid-cavity", include_str!("../../scenes/lid-cavity.toml")),
@@ -75,6 +89,10 @@ pub const BUILTIN: [(&str, &str); 5] = [
         include_str!("../../scenes/annulus-couette.toml"),
     ),
     ("channel", include_str!("../../scenes/channel.toml")),
+    (
+        "cylinder-shear",
+        include_str!("../../scenes/cylinder-shear.toml"),
+    ),
 ];
 
 #[derive(Debug, thiserror::Error)]
@@ -128,6 +146,55 @@ pub struct SceneFile {
     pub output: OutputTable,
     #[serde(default)]
     pub diagnostics: Vec<DiagnosticTable>,
+    /// The elastic particles (`model = "elastic"` only).
+    #[serde(default)]
+    pub solid: Vec<SolidTable>,
+    /// Level-set transport and reinitialisation (`model = "elastic"` only).
+    pub level_set: Option<LevelSetTable>,
+}
+
+/// `[[solid]]`: an elastic disk, at rest and unstrained at the start (SPEC §1).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct SolidTable {
+    pub centre: [f64; 2],
+    pub radius: f64,
+}
+
+/// `[level-set]`: thesis ch. 3; every parameter belongs to one method.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct LevelSetTable {
+    #[serde(default)]
+    pub stabilisation: StabilisationName,
+    /// SUPG: τ = delta·h/|u|.
+    pub delta: Option<f64>,
+    #[serde(default)]
+    pub reinitialisation: ReinitialisationName,
+    /// Brute force: sub-grid of a cut cell for the zero-level segments.
+    pub subdivisions: Option<usize>,
+    /// Clipping: φ held at ±band outside |φ| < band.
+    pub band: Option<f64>,
+    /// Implicit: the penalty λ (length²/time), thesis eq. (3.3.4).
+    pub lambda: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StabilisationName {
+    #[default]
+    Galerkin,
+    Supg,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReinitialisationName {
+    #[default]
+    None,
+    BruteForce,
+    Clipping,
+    Implicit,
 }
 
 /// `[mesh]`: one of `geometry` (with its keys) or `gmsh`.
@@ -161,18 +228,40 @@ pub struct PhysicsTable {
     pub nu: f64,
     #[serde(default)]
     pub viscous: ViscousForm,
+    /// G of the neo-Hookean solid (`model = "elastic"` only).
+    pub shear_modulus: Option<f64>,
+    /// `model = "elastic"` only; default thesis.
+    pub formulation: Option<FormulationName>,
+    /// Width of the smoothed transitions in cells (`model = "elastic"` only; default 1.5).
+    pub epsilon_cells: Option<f64>,
+}
+
+/// The formulations of the elastic model (SPEC §1), as `suites::cylinder_shear` sets them
+/// up: `thesis` (B = I in the solid, 0 in the fluid, the initial jump smoothed over
+/// ε = epsilon-cells·h), `thesis-sharp` (the same with the thesis' sharp nodal jump),
+/// `blended` (Sugiyama et al.: σ_s = H_ε(φ) G (B − I), ε = epsilon-cells·h, B relaxed to I in
+/// the fluid over one Δt).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FormulationName {
+    #[default]
+    Thesis,
+    ThesisSharp,
+    Blended,
 }
 
 fn one() -> f64 {
     1.0
 }
 
-/// The equations a scene solves; issue #4 adds the elastic model (B, φ, G, solids).
+/// The equations a scene solves.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Model {
     NavierStokes,
     Stokes,
+    /// Navier–Stokes with elastic particles on the same mesh: u, p, B, φ (SPEC §1).
+    Elastic,
 }
 
 /// A formula as written: a string, or a plain number.
@@ -354,6 +443,12 @@ pub enum OutputFieldName {
     Pressure,
     /// |u| at the Q2 nodes.
     Speed,
+    /// The left Cauchy–Green tensor as point data B11, B12, B22 (elastic model).
+    #[serde(rename = "B")]
+    B,
+    /// The level set φ at the Q2 nodes (elastic model; negative in the solid).
+    #[serde(rename = "phi")]
+    Phi,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -381,7 +476,14 @@ pub enum DiagnosticTable {
     },
     /// ‖u_h − u‖_L2 against an exact velocity given by formulas.
     L2Error { name: String, u: [Expr; 2] },
+    /// The solids' shape (elastic model): [`SHAPE_COLUMNS`].
+    Shape {},
 }
+
+/// The columns of `type = "shape"`: the solid area ∫ H(−φ), its error in % against π Σ r²,
+/// the centroid, the Taylor deformation D = (L − B)/(L + B) of the longest closed interface
+/// curve and its largest radius deviation from the first solid's radius.
+pub const SHAPE_COLUMNS: [&str; 6] = ["area", "area_err_pct", "cx", "cy", "taylor_d", "radius_dev"];
 
 impl DiagnosticTable {
     fn force_columns() -> [String; 2] {
@@ -398,6 +500,7 @@ impl DiagnosticTable {
             DiagnosticTable::PressureDifference { name, .. }
             | DiagnosticTable::Probe { name, .. }
             | DiagnosticTable::L2Error { name, .. } => vec![name.clone()],
+            DiagnosticTable::Shape {} => SHAPE_COLUMNS.map(String::from).to_vec(),
         }
     }
 }
@@ -461,6 +564,18 @@ pub enum Diagnostic {
         name: String,
         exact: VectorFormula,
     },
+    Shape,
+}
+
+/// The elastic model of a scene, checked (`model = "elastic"`).
+#[derive(Debug, Clone)]
+pub struct ElasticModel {
+    pub shear_modulus: f64,
+    pub formulation: FormulationName,
+    pub epsilon_cells: f64,
+    pub disks: Vec<Disk>,
+    pub stabilisation: Stabilisation,
+    pub reinitialisation: Reinitialisation,
 }
 
 /// The time stepping of an unsteady scene.
@@ -487,6 +602,8 @@ pub struct Scene {
     pub initial: InitialState,
     pub time: Option<TimeStepping>,
     pub diagnostics: Vec<Diagnostic>,
+    /// `Some` for `model = "elastic"`.
+    pub elastic: Option<ElasticModel>,
 }
 
 impl Scene {
@@ -626,6 +743,9 @@ fn schema_error(file: &str, e: serde_path_to_error::Error<toml::de::Error>) -> S
             "type" => "type",
             "geometry" => "geometry",
             "viscous" => "viscous form",
+            "formulation" => "formulation",
+            "stabilisation" => "stabilisation",
+            "reinitialisation" => "reinitialisation",
             _ => "value",
         };
         (
@@ -824,6 +944,7 @@ fn compile(
         }
         Some(t) => Some(time_stepping(t, source)?),
     };
+    let elastic = elastic_model(&file, source)?;
 
     let part_index = |key: &str, b: &str| {
         coarse_mesh.boundary_part(b).ok_or_else(|| {
@@ -894,10 +1015,29 @@ fn compile(
                 name: name.clone(),
                 exact: vector(&format!("{key}.u"), u)?,
             },
+            DiagnosticTable::Shape {} if elastic.is_none() => {
+                return Err(bad(
+                    &format!("{key}.type"),
+                    "\"shape\" measures the solids of model \"elastic\"; this scene has none"
+                        .into(),
+                ))
+            }
+            DiagnosticTable::Shape {} => Diagnostic::Shape,
         });
     }
 
     let out = &file.output;
+    if elastic.is_none() {
+        for (i, f) in out.fields.iter().enumerate() {
+            if matches!(f, OutputFieldName::B | OutputFieldName::Phi) {
+                let which = if *f == OutputFieldName::B { "B" } else { "phi" };
+                return Err(bad(
+                    &format!("output.fields[{i}]"),
+                    format!("\"{which}\" is a field of model \"elastic\"; this scene has none"),
+                ));
+            }
+        }
+    }
     if out.every.is_some() && out.dt.is_some() {
         return Err(bad(
             "output",
@@ -938,8 +1078,199 @@ fn compile(
         initial,
         time,
         diagnostics,
+        elastic,
         file,
     })
+}
+
+/// The elastic model's keys: required and checked for `model = "elastic"`, rejected for
+/// the flow models (they would be silently ignored there).
+fn elastic_model(
+    file: &SceneFile,
+    source: &str,
+) -> Result<Option<ElasticModel>, SceneError> {
+    let bad = |key: &str, message: String| invalid(source, key, message);
+    let physics = &file.physics;
+    if physics.model != Model::Elastic {
+        let model = if physics.model == Model::Stokes {
+            "stokes"
+        } else {
+            "navier-stokes"
+        };
+        let stray = [
+            ("physics.shear-modulus", physics.shear_modulus.is_some()),
+            ("physics.formulation", physics.formulation.is_some()),
+            ("physics.epsilon-cells", physics.epsilon_cells.is_some()),
+            ("solid", !file.solid.is_empty()),
+            ("level-set", file.level_set.is_some()),
+        ];
+        if let Some((key, _)) = stray.iter().find(|(_, present)| *present) {
+            return Err(bad(
+                key,
+                format!("only model \"elastic\" takes this; the scene's model is \"{model}\""),
+            ));
+        }
+        return Ok(None);
+    }
+    let g = physics.shear_modulus.ok_or_else(|| {
+        bad(
+            "physics.shear-modulus",
+            "missing required key (model \"elastic\" needs G of the solid)".into(),
+        )
+    })?;
+    if !(g > 0.0 && g.is_finite()) {
+        return Err(bad(
+            "physics.shear-modulus",
+            format!("must be positive, got {g}"),
+        ));
+    }
+    let epsilon_cells = physics.epsilon_cells.unwrap_or(1.5);
+    if !(epsilon_cells > 0.0 && epsilon_cells.is_finite()) {
+        return Err(bad(
+            "physics.epsilon-cells",
+            format!("must be positive, got {epsilon_cells}"),
+        ));
+    }
+    if file.solid.is_empty() {
+        return Err(bad(
+            "solid",
+            "model \"elastic\" needs at least one [[solid]] with centre = [x, y] and radius".into(),
+        ));
+    }
+    let mut disks = Vec::new();
+    for (i, s) in file.solid.iter().enumerate() {
+        if !(s.radius > 0.0 && s.radius.is_finite()) {
+            return Err(bad(
+                &format!("solid[{i}].radius"),
+                format!("must be positive, got {}", s.radius),
+            ));
+        }
+        if !s.centre.iter().all(|c| c.is_finite()) {
+            return Err(bad(
+                &format!("solid[{i}].centre"),
+                format!("must be finite, got {:?}", s.centre),
+            ));
+        }
+        disks.push(Disk {
+            centre: s.centre,
+            radius: s.radius,
+        });
+    }
+    let Some(time) = &file.time else {
+        return Err(bad(
+            "time",
+            "missing required table (model \"elastic\" is unsteady: give scheme, dt, t-end)"
+                .into(),
+        ));
+    };
+    if time.adaptive.is_some() {
+        return Err(bad(
+            "time.adaptive",
+            "model \"elastic\" runs with a fixed dt; remove [time.adaptive]".into(),
+        ));
+    }
+    if !matches!(file.initial, InitialTable::Rest) {
+        return Err(bad(
+            "initial",
+            "model \"elastic\" starts at rest with B = I in the solids; remove [initial]".into(),
+        ));
+    }
+    for (i, d) in file.diagnostics.iter().enumerate() {
+        if matches!(d, DiagnosticTable::Force { .. }) {
+            return Err(bad(
+                &format!("diagnostics[{i}].type"),
+                "\"force\" is the volume force of the flow models; model \"elastic\" does not have it"
+                    .into(),
+            ));
+        }
+    }
+    let ls = file.level_set.clone().unwrap_or_default();
+    // every parameter belongs to one method: a stray one is a mistake, not a default
+    let only = |key: &str, present: bool, wanted: bool, method: &str| {
+        if present && !wanted {
+            Err(bad(
+                &format!("level-set.{key}"),
+                format!("only {method} takes {key}"),
+            ))
+        } else {
+            Ok(())
+        }
+    };
+    let positive = |key: &str, v: f64| {
+        if v > 0.0 && v.is_finite() {
+            Ok(v)
+        } else {
+            Err(bad(
+                &format!("level-set.{key}"),
+                format!("must be positive, got {v}"),
+            ))
+        }
+    };
+    only(
+        "delta",
+        ls.delta.is_some(),
+        ls.stabilisation == StabilisationName::Supg,
+        "stabilisation \"supg\"",
+    )?;
+    let stabilisation = match ls.stabilisation {
+        StabilisationName::Galerkin => Stabilisation::Galerkin,
+        StabilisationName::Supg => Stabilisation::Supg {
+            delta: positive("delta", ls.delta.unwrap_or(1.0))?,
+        },
+    };
+    let r = ls.reinitialisation;
+    only(
+        "subdivisions",
+        ls.subdivisions.is_some(),
+        r == ReinitialisationName::BruteForce,
+        "reinitialisation \"brute-force\"",
+    )?;
+    only(
+        "band",
+        ls.band.is_some(),
+        r == ReinitialisationName::Clipping,
+        "reinitialisation \"clipping\"",
+    )?;
+    only(
+        "lambda",
+        ls.lambda.is_some(),
+        r == ReinitialisationName::Implicit,
+        "reinitialisation \"implicit\"",
+    )?;
+    let reinitialisation = match r {
+        ReinitialisationName::None => Reinitialisation::None,
+        ReinitialisationName::BruteForce => {
+            let subdivisions = ls.subdivisions.unwrap_or(8);
+            if subdivisions == 0 {
+                return Err(bad(
+                    "level-set.subdivisions",
+                    "must be at least 1".into(),
+                ));
+            }
+            Reinitialisation::BruteForce { subdivisions }
+        }
+        ReinitialisationName::Clipping => Reinitialisation::Clipping {
+            band: positive("band", ls.band.unwrap_or(0.2))?,
+        },
+        ReinitialisationName::Implicit => {
+            let lambda = ls.lambda.unwrap_or(0.01);
+            if !(lambda >= 0.0 && lambda.is_finite()) {
+                return Err(bad(
+                    "level-set.lambda",
+                    format!("must be ≥ 0, got {lambda}"),
+                ));
+            }
+            Reinitialisation::Implicit { lambda }
+        }
+    };
+    Ok(Some(ElasticModel {
+        shear_modulus: g,
+        formulation: physics.formulation.unwrap_or_default(),
+        epsilon_cells,
+        disks,
+        stabilisation,
+        reinitialisation,
+    }))
 }
 
 fn time_stepping(t: &TimeTable, source: &str) -> Result<TimeStepping, SceneError> {

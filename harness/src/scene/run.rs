@@ -21,6 +21,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use eulerfsi::assembly::{Assembler, CellKernel};
+use eulerfsi::dofmap::DofMap;
 use eulerfsi::flow::{FlowError, SteadyFlow, VelocityBc};
 use eulerfsi::forces::volume_force;
 use eulerfsi::geometry::CellGeometry;
@@ -37,7 +38,10 @@ use serde_json::{json, Value};
 use super::{
     BoundaryCondition, Diagnostic, InitialState, Model, OutputFieldName, ProbeField, Scene,
 };
+use crate::suites::area_table::ShapeSample;
 use crate::suites::{make_solver, HarnessError};
+
+mod elastic;
 
 /// How to run.
 #[derive(Debug, Clone)]
@@ -205,7 +209,29 @@ struct Outputs<'a> {
     rho: f64,
 }
 
-impl Outputs<'_> {
+impl<'a> Outputs<'a> {
+    /// The VTK collection (unless `[output] vtk = false`) and what the diagnostics need.
+    fn new(scene: &'a Scene, mesh: &'a QuadMesh, opts: &RunOptions) -> Result<Self, RunError> {
+        let pvd = if scene.file.output.vtk {
+            let path = opts.out.join(format!("{}.pvd", scene.name));
+            Some(PvdWriter::new(&path).map_err(io_error(&path))?)
+        } else {
+            None
+        };
+        let needs_fine = scene
+            .diagnostics
+            .iter()
+            .any(|d| matches!(d, Diagnostic::L2Error { .. }));
+        Ok(Self {
+            scene,
+            mesh,
+            pvd,
+            fine: needs_fine.then(|| CellGeometry::new(mesh, QuadratureRule::gauss_square(5))),
+            rho: scene.file.physics.rho,
+        })
+    }
+
+    /// The diagnostics of a flow state: forces by the volume formulation with `kernel`.
     fn diagnostics(
         &self,
         asm: &Assembler,
@@ -214,7 +240,20 @@ impl Outputs<'_> {
         old: &[f64],
         t: f64,
     ) -> Vec<f64> {
-        let dofs = &asm.dofs;
+        let force = |part: usize| volume_force(self.mesh, asm, kernel, x, old, part);
+        self.diagnostics_with(&asm.dofs, x, t, &force, None)
+    }
+
+    /// The diagnostics of any state: `force` gives the force on a boundary part, `shape`
+    /// the solids' shape (elastic model).
+    fn diagnostics_with(
+        &self,
+        dofs: &DofMap,
+        x: &[f64],
+        t: f64,
+        force: &dyn Fn(usize) -> [f64; 2],
+        shape: Option<&ShapeSample>,
+    ) -> Vec<f64> {
         let at = |name: &str, p: [f64; 2]| {
             probe::evaluate(self.mesh, dofs, x, name, p).unwrap_or(f64::NAN)
         };
@@ -222,7 +261,7 @@ impl Outputs<'_> {
         for d in &self.scene.diagnostics {
             match d {
                 Diagnostic::Force { part, scale, .. } => {
-                    let f = volume_force(self.mesh, asm, kernel, x, old, *part);
+                    let f = force(*part);
                     out.push(self.rho * scale * f[0]);
                     out.push(self.rho * scale * f[1]);
                 }
@@ -257,6 +296,24 @@ impl Outputs<'_> {
                     }
                     out.push(sum.sqrt());
                 }
+                Diagnostic::Shape => {
+                    let s = shape.expect("the elastic runner passes the shape");
+                    let model = self.scene.elastic.as_ref().expect("shape is elastic only");
+                    // the exact area of the unstrained disks, π Σ r² (the motion conserves it)
+                    let exact: f64 = model
+                        .disks
+                        .iter()
+                        .map(|d| std::f64::consts::PI * d.radius * d.radius)
+                        .sum();
+                    out.extend([
+                        s.area,
+                        100.0 * (s.area - exact) / exact,
+                        s.centroid[0],
+                        s.centroid[1],
+                        s.taylor_d,
+                        s.radius_deviation,
+                    ]);
+                }
             }
         }
         out
@@ -288,10 +345,21 @@ impl Outputs<'_> {
     }
 
     fn vtk(&mut self, asm: &Assembler, x: &[f64], t: f64) -> Result<(), RunError> {
+        self.vtk_with(&asm.dofs, x, None, t)
+    }
+
+    /// One VTK step; `phi` is the level set at the Q2 nodes (elastic model: for the
+    /// `thesis` formulation it is not in `x`).
+    fn vtk_with(
+        &mut self,
+        dofs: &DofMap,
+        x: &[f64],
+        phi: Option<&[f64]>,
+        t: f64,
+    ) -> Result<(), RunError> {
         let Some(pvd) = self.pvd.as_mut() else {
             return Ok(());
         };
-        let dofs = &asm.dofs;
         let mut fields = Vec::new();
         for f in &self.scene.file.output.fields {
             match f {
@@ -305,6 +373,13 @@ impl Outputs<'_> {
                         .map(|n| x[u1 + n].hypot(x[u2 + n]))
                         .collect();
                     fields.push(OutputField::point_data("speed", 1, speed));
+                }
+                OutputFieldName::B => {
+                    fields.extend(["B11", "B12", "B22"].map(OutputField::q2));
+                }
+                OutputFieldName::Phi => {
+                    let phi = phi.expect("phi is an output of the elastic model only");
+                    fields.push(OutputField::point_data("phi", 1, phi.to_vec()));
                 }
             }
         }
@@ -330,29 +405,28 @@ impl Outputs<'_> {
 
 type Data = Box<dyn Fn([f64; 2], f64) -> [f64; 2] + Sync>;
 
-/// Runs `scene` at its level (after overrides), writing into `opts.out`.
-pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
-    let start = Instant::now();
-    std::fs::create_dir_all(&opts.out).map_err(io_error(&opts.out))?;
-    let mesh = scene.coarse_mesh.refined(scene.level());
-    let f = &scene.file;
-    let physics = &f.physics;
-    let convection = physics.model == Model::NavierStokes;
-    let newton = NewtonSettings {
-        abs_tol: f.newton.abs_tol,
-        rel_tol: f.newton.rel_tol,
-        max_iterations: f.newton.max_iterations,
-        max_halvings: f.newton.max_halvings,
+/// Newton's settings from the scene's `[newton]` table.
+fn newton_settings(scene: &Scene, opts: &RunOptions) -> NewtonSettings {
+    let n = &scene.file.newton;
+    NewtonSettings {
+        abs_tol: n.abs_tol,
+        rel_tol: n.rel_tol,
+        max_iterations: n.max_iterations,
+        max_halvings: n.max_halvings,
         verbose: opts.verbose,
-        jacobian: if f.newton.jacobian_reuse > 0.0 {
+        jacobian: if n.jacobian_reuse > 0.0 {
             JacobianUpdate::WhileContracting {
-                contraction: f.newton.jacobian_reuse,
+                contraction: n.jacobian_reuse,
             }
         } else {
             JacobianUpdate::EveryStep
         },
-    };
-    let data: Vec<Option<Data>> = scene
+    }
+}
+
+/// The Dirichlet data u(x, t) of each boundary part (`None`: do-nothing).
+fn boundary_data(scene: &Scene) -> Vec<Option<Data>> {
+    scene
         .boundary
         .iter()
         .map(|(_, bc)| match bc {
@@ -362,7 +436,100 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
             }
             BoundaryCondition::DoNothing => None,
         })
-        .collect();
+        .collect()
+}
+
+/// The unsteady boundary conditions over `data` from [`boundary_data`].
+fn unsteady_bcs<'a>(scene: &'a Scene, data: &'a [Option<Data>]) -> Vec<(&'a str, UnsteadyBc<'a>)> {
+    scene
+        .boundary
+        .iter()
+        .zip(data)
+        .map(|((name, _), d)| {
+            (
+                name.as_str(),
+                match d {
+                    Some(g) => UnsteadyBc::Dirichlet(g.as_ref() as &SpaceTimeVector),
+                    None => UnsteadyBc::DoNothing,
+                },
+            )
+        })
+        .collect()
+}
+
+fn progress_bar(scene: &Scene, opts: &RunOptions) -> indicatif::ProgressBar {
+    if !opts.progress {
+        return indicatif::ProgressBar::hidden();
+    }
+    let pb = crate::suites::progress(1000, &scene.name);
+    // the bar measures simulated time: show a percentage, not the per-mille ticks
+    pb.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix:>14} [{bar:30}] {percent:>3}% {elapsed_precise} {msg}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    pb
+}
+
+/// When the VTK steps are due: every N steps, or at an interval of simulated time.
+struct OutputSchedule {
+    every: usize,
+    dt: Option<f64>,
+    next: Option<f64>,
+}
+
+impl OutputSchedule {
+    fn new(scene: &Scene, t0: f64) -> Self {
+        let out = &scene.file.output;
+        Self {
+            every: out.every.unwrap_or(1),
+            dt: out.dt,
+            next: out.dt.map(|d| t0 + d),
+        }
+    }
+
+    /// Whether step `steps` ending at `t` is written; `tol` absorbs round-off in t.
+    fn due(&mut self, t: f64, steps: usize, tol: f64) -> bool {
+        match (self.next.as_mut(), self.dt) {
+            (Some(next_t), Some(d)) => {
+                let due = t >= *next_t - tol;
+                while *next_t <= t + tol {
+                    *next_t += d;
+                }
+                due
+            }
+            _ => steps % self.every == 0,
+        }
+    }
+}
+
+/// Marks the JSON complete or failed: the last write of a run.
+fn close_series(series: &TimeSeries, failure: Option<&str>) -> Result<(), RunError> {
+    series.write_json(
+        if failure.is_some() {
+            "failed"
+        } else {
+            "complete"
+        },
+        failure,
+    )
+}
+
+/// Runs `scene` at its level (after overrides), writing into `opts.out`.
+pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
+    if let Some(model) = &scene.elastic {
+        return elastic::run(scene, model, opts);
+    }
+    let start = Instant::now();
+    std::fs::create_dir_all(&opts.out).map_err(io_error(&opts.out))?;
+    let mesh = scene.coarse_mesh.refined(scene.level());
+    let f = &scene.file;
+    let physics = &f.physics;
+    let convection = physics.model == Model::NavierStokes;
+    let newton = newton_settings(scene, opts);
+    let data = boundary_data(scene);
     let t0 = scene.time.as_ref().map_or(0.0, |t| t.t_start);
     type SteadyData = Box<dyn Fn([f64; 2]) -> [f64; 2] + Sync>;
     let steady_data: Vec<Option<SteadyData>> = scene
@@ -398,37 +565,8 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
         quadrature: 3,
         newton: newton.clone(),
     };
-    let needs_fine = scene
-        .diagnostics
-        .iter()
-        .any(|d| matches!(d, Diagnostic::L2Error { .. }));
-    let pvd = if f.output.vtk {
-        let path = opts.out.join(format!("{}.pvd", scene.name));
-        Some(PvdWriter::new(&path).map_err(io_error(&path))?)
-    } else {
-        None
-    };
-    let mut outputs = Outputs {
-        scene,
-        mesh: &mesh,
-        pvd,
-        fine: needs_fine.then(|| CellGeometry::new(&mesh, QuadratureRule::gauss_square(5))),
-        rho: physics.rho,
-    };
-    let pb = if opts.progress {
-        let pb = crate::suites::progress(1000, &scene.name);
-        // the bar measures simulated time: show a percentage, not the per-mille ticks
-        pb.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{prefix:>14} [{bar:30}] {percent:>3}% {elapsed_precise} {msg}",
-            )
-            .expect("valid template")
-            .progress_chars("=> "),
-        );
-        pb
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let mut outputs = Outputs::new(scene, &mesh, opts)?;
+    let pb = progress_bar(scene, opts);
 
     let Some(ts) = &scene.time else {
         // a steady scene: one Newton solve, one VTK file, the diagnostics once
@@ -453,14 +591,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
             outputs.vtk(&disc.assembler, &x, 0.0)?;
         }
         pb.finish_and_clear();
-        series.write_json(
-            if failure.is_some() {
-                "failed"
-            } else {
-                "complete"
-            },
-            failure.as_deref(),
-        )?;
+        close_series(&series, failure.as_deref())?;
         return Ok(RunSummary {
             ndof,
             steps: 0,
@@ -485,20 +616,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
         convection,
         viscous: physics.viscous,
         forcing: None,
-        boundary: scene
-            .boundary
-            .iter()
-            .zip(&data)
-            .map(|((name, _), d)| {
-                (
-                    name.as_str(),
-                    match d {
-                        Some(g) => UnsteadyBc::Dirichlet(g.as_ref() as &SpaceTimeVector),
-                        None => UnsteadyBc::DoNothing,
-                    },
-                )
-            })
-            .collect(),
+        boundary: unsteady_bcs(scene, &data),
         scheme: ts.scheme,
         quadrature: 3,
         newton,
@@ -522,14 +640,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let finish = |series: &TimeSeries,
                   failure: Option<String>,
                   state: &eulerfsi::unsteady::UnsteadyState| {
-        series.write_json(
-            if failure.is_some() {
-                "failed"
-            } else {
-                "complete"
-            },
-            failure.as_deref(),
-        )?;
+        close_series(series, failure.as_deref())?;
         Ok::<_, RunError>(RunSummary {
             ndof,
             steps: state.steps,
@@ -568,8 +679,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
     series.push(row)?;
     outputs.vtk(&state.assembler, &state.x, t0)?;
 
-    let out_every = f.output.every.unwrap_or(1);
-    let mut next_output = f.output.dt.map(|d| t0 + d);
+    let mut schedule = OutputSchedule::new(scene, t0);
     let mut last_written = 0;
     let mut dt = ts.dt;
     let mut failure = None;
@@ -626,17 +736,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
         let mut row = vec![state.t, state.steps as f64, k, iters as f64];
         row.extend(outputs.diagnostics(&state.assembler, &kernel, &state.x, &old, state.t));
         series.push(row)?;
-        let due = match next_output.as_mut() {
-            Some(next_t) => {
-                let due = state.t >= *next_t - 1e-9 * ts.dt;
-                while *next_t <= state.t + 1e-9 * ts.dt {
-                    *next_t += f.output.dt.expect("output.dt is set");
-                }
-                due
-            }
-            None => state.steps % out_every == 0,
-        };
-        if due {
+        if schedule.due(state.t, state.steps, 1e-9 * ts.dt) {
             outputs.vtk(&state.assembler, &state.x, state.t)?;
             last_written = state.steps;
         }

@@ -61,22 +61,23 @@ pub struct ShearRun {
     pub failure: Option<String>,
 }
 
-/// The shape of the solid in `state`.
+/// The shape of the solid in `state` (on its mesh): area and centroid of φ < 0, and the
+/// Taylor D and radius deviation from `radius` of the longest closed interface curve.
 pub fn shape_sample(
-    scene: &CylinderShear,
     state: &FluidSolidState,
+    radius: f64,
     newton_iterations: usize,
 ) -> (ShapeSample, Vec<Polyline>) {
     let phi = state.phi();
     let dofs = state.dofs();
-    let m = solid_moments(&scene.mesh, dofs, phi, AreaQuadrature::default());
-    let lines = interface_polylines(&scene.mesh, dofs, phi, INTERFACE_SUBDIVISIONS);
+    let m = solid_moments(&state.mesh, dofs, phi, AreaQuadrature::default());
+    let lines = interface_polylines(&state.mesh, dofs, phi, INTERFACE_SUBDIVISIONS);
     // the longest closed curve is the disk's interface
     let shape = lines
         .iter()
         .filter(|l| l.closed)
         .max_by(|a, b| a.length().total_cmp(&b.length()))
-        .and_then(|l| shape_measures(l, scene.cfg.radius));
+        .and_then(|l| shape_measures(l, radius));
     (
         ShapeSample {
             t: state.t,
@@ -100,7 +101,7 @@ pub fn run_shear(
     let problem = scene.problem();
     let mut state = problem.start(&scene.mesh, 0.0)?;
     let mut solver = make_solver(&cfg.solver, state.dofs())?;
-    let (first, lines) = shape_sample(&scene, &state, 0);
+    let (first, lines) = shape_sample(&state, cfg.radius, 0);
     let mut run = ShearRun {
         level: cfg.level,
         formulation: cfg.formulation.clone(),
@@ -128,7 +129,7 @@ pub fn run_shear(
             }
         };
         let iterations = reports.iter().map(|r| r.iterations).sum();
-        let (sample, lines) = shape_sample(&scene, &state, iterations);
+        let (sample, lines) = shape_sample(&state, cfg.radius, iterations);
         if !sample.area.is_finite() {
             run.failure = Some(format!("step {}: the area is not finite", step + 1));
             break;
