@@ -72,7 +72,7 @@ fn bad_scene_files_name_the_file_and_the_key() {
     let cases = [
         (
             GOOD.replace("nu = 0.01", "nu = 0.01\nmu = 2"),
-            "scenes/x.toml: physics.mu: unknown key; expected one of `model`, `rho`, `nu`, `viscous`",
+            "scenes/x.toml: physics.mu: unknown key; expected one of `model`, `rho`, `nu`, `viscous`, `shear-modulus`, `formulation`, `epsilon-cells`",
         ),
         (
             GOOD.replace("dt = 0.1", "dt = \"fast\""),
@@ -356,7 +356,7 @@ fn column(s: &eulerfsi_harness::scene::run::RunSummary, c: &str) -> f64 {
 fn the_dfg_2d1_scene_gives_the_suites_values() {
     let scene = resolve("dfg-2d1", &["level=1".into()]).unwrap();
     let s = run_quiet(&scene, "dfg");
-    let v = eulerfsi_harness::suites::dfg::solve_level(1, "faer+sc", false).unwrap();
+    let v = eulerfsi_harness::suites::dfg::solve_level(1, "faer+sc", None, false).unwrap();
     for (c, reference) in [("cd", v.cd), ("cl", v.cl), ("dp", v.dp)] {
         let ours = column(&s, c);
         assert!(
@@ -377,4 +377,279 @@ fn rho_scales_the_reported_pressure_only() {
     );
     assert!((column(&heavy, "dp") - 2.0 * column(&base, "dp")).abs() < 1e-9);
     assert!(column(&heavy, "err_u_l2") < 1e-10);
+}
+
+// ---------------------------------------------------------------------------------------
+// The elastic model (issue #4)
+
+/// A small valid elastic scene to break in the error tests.
+const ELASTIC: &str = r#"
+description = "elastic test"
+level = 1
+[mesh]
+geometry = "rectangle"
+x = [-1, 1]
+y = [-1, 1]
+[physics]
+model = "elastic"
+nu = 1
+viscous = "symmetric"
+shear-modulus = 4
+[[solid]]
+centre = [0, 0]
+radius = 0.5
+[boundary]
+top = { type = "dirichlet", u = ["0.5", "0"] }
+bottom = { type = "dirichlet", u = ["-0.5", "0"] }
+left = { type = "do-nothing" }
+right = { type = "do-nothing" }
+[time]
+scheme = "cn"
+dt = 0.1
+t-end = 0.2
+[[diagnostics]]
+type = "shape"
+"#;
+
+#[test]
+fn the_cylinder_shear_scene_is_spec_section_4() {
+    let s = resolve("cylinder-shear", &[]).unwrap();
+    assert!(list_builtin()
+        .iter()
+        .any(|r| r.0 == "cylinder-shear" && !r.1));
+    assert_eq!(s.level(), 4);
+    let model = s.elastic.as_ref().expect("an elastic scene");
+    assert_eq!(model.shear_modulus, 4.0);
+    assert_eq!(model.disks.len(), 1);
+    assert_eq!(
+        (model.disks[0].centre, model.disks[0].radius),
+        ([0.0, 0.0], 0.5)
+    );
+    let t = s.time.as_ref().unwrap();
+    assert_eq!(
+        (t.scheme, t.dt, t.t_end),
+        (TimeScheme::CrankNicolson, 0.1, 12.0)
+    );
+    assert_eq!(
+        s.diagnostic_columns(),
+        eulerfsi_harness::scene::SHAPE_COLUMNS.map(String::from)
+    );
+    // level L is the 2^L × 2^L mesh of the suite
+    let mesh = s.coarse_mesh.refined(3);
+    assert_eq!(mesh.n_cells(), 64);
+    assert_eq!(
+        mesh.vertices,
+        eulerfsi::mesh::QuadMesh::square_pm1(3).vertices
+    );
+    // the walls move with ±0.5 up to t = 2 (the step ending there included) and rest after
+    let wall = |part: &str, t: f64| {
+        let (_, bc) = s.boundary.iter().find(|(n, _)| n == part).unwrap();
+        match bc {
+            eulerfsi_harness::scene::BoundaryCondition::Dirichlet(g) => g.eval([0.3, 1.0], t),
+            _ => panic!("{part} is a wall"),
+        }
+    };
+    for (t, top) in [
+        (0.0, 0.5),
+        (1.9, 0.5),
+        (2.0, 0.5),
+        (2.0 + 1e-12, 0.5),
+        (2.1, 0.0),
+        (12.0, 0.0),
+    ] {
+        assert_eq!(wall("top", t), [top, 0.0], "t = {t}");
+        assert_eq!(wall("bottom", t), [-top, 0.0], "t = {t}");
+    }
+}
+
+/// The scene's shape columns are the `area-table` suite's time series, step for step (the
+/// same model set-up through the scene file).
+#[test]
+fn a_short_cylinder_shear_run_writes_the_shape_and_matches_the_suite() {
+    let out = scratch_dir("shear");
+    let scene = resolve(
+        "cylinder-shear",
+        &["level=2".into(), "time.t-end=0.3".into()],
+    )
+    .unwrap();
+    let summary = run(
+        &scene,
+        &RunOptions {
+            out: out.clone(),
+            progress: false,
+            verbose: false,
+        },
+    )
+    .unwrap();
+    assert!(summary.failure.is_none(), "{:?}", summary.failure);
+    assert_eq!((summary.steps, summary.t), (3, 0.3));
+    // thesis Table 4.1: NDOF = 6 N_Q2 + 3 NEL (φ counted), N_Q2 = 9², NEL = 16
+    assert_eq!(summary.ndof, 6 * 81 + 3 * 16);
+
+    let csv = std::fs::read_to_string(out.join("cylinder-shear.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0],
+        "t,step,dt,newton_iters,area,area_err_pct,cx,cy,taylor_d,radius_dev"
+    );
+    assert_eq!(lines.len(), 1 + 4);
+    let rows: Vec<Vec<f64>> = lines[1..]
+        .iter()
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let suite = eulerfsi_harness::suites::area_table::run_shear(
+        &eulerfsi_harness::suites::cylinder_shear::CylinderShearConfig {
+            level: 2,
+            t_end: 0.3,
+            ..Default::default()
+        },
+        None,
+    )
+    .unwrap();
+    assert_eq!(suite.samples.len(), rows.len());
+    let exact = std::f64::consts::PI * 0.25;
+    for (row, s) in rows.iter().zip(&suite.samples) {
+        assert!((row[0] - s.t).abs() < 1e-12);
+        assert!((row[4] - s.area).abs() < 1e-12, "{} vs {}", row[4], s.area);
+        assert!((row[5] - 100.0 * (s.area - exact) / exact).abs() < 1e-9);
+        assert!((row[8] - s.taylor_d).abs() < 1e-10);
+        assert!((row[9] - s.radius_deviation).abs() < 1e-10);
+    }
+    // the walls shear the disk: it deforms from round
+    assert!(
+        rows[3][8] > 10.0 * rows[0][8].abs().max(1e-6),
+        "{:?}",
+        rows[3]
+    );
+
+    let pvd = read_pvd(out.join("cylinder-shear.pvd")).unwrap();
+    // every 10 steps: t = 0, and the final state
+    let times: Vec<f64> = pvd.iter().map(|(t, _)| *t).collect();
+    assert_eq!(times, [0.0, 0.3]);
+    let first = read_vtu(out.join(&pvd[0].1)).unwrap();
+    let phi = first.point_array("phi").expect("phi written");
+    let b11 = first.point_array("B11").expect("B written");
+    assert!(first.point_array("B12").is_some() && first.point_array("B22").is_some());
+    assert!(first.point_array("velocity").is_some() && first.cell_array("p").is_some());
+    // B = I deep in the solid (φ < −ε), 0 far out in the fluid (thesis formulation)
+    for (f, b) in phi.values.iter().zip(&b11.values) {
+        if *f < -0.8 {
+            assert!((b - 1.0).abs() < 1e-12, "φ = {f}, B11 = {b}");
+        }
+        if *f > 0.8 {
+            assert!(b.abs() < 1e-12, "φ = {f}, B11 = {b}");
+        }
+    }
+    assert!(phi.values.iter().any(|v| *v < 0.0) && phi.values.iter().any(|v| *v > 0.0));
+
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("cylinder-shear.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["status"], "complete");
+    assert_eq!(json["rows"].as_array().unwrap().len(), 4);
+    assert_eq!(json["rows"][3]["area"].as_f64().unwrap(), rows[3][4]);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// `blended` carries φ in the Newton vector; the runner writes it all the same.
+#[test]
+fn the_blended_formulation_runs_from_a_scene() {
+    let out = scratch_dir("blended");
+    let scene = load_str(
+        ELASTIC,
+        "blended",
+        "x.toml",
+        None,
+        &[
+            "physics.formulation=blended".into(),
+            r#"output.fields=["velocity", "B", "phi"]"#.into(),
+        ],
+    )
+    .unwrap();
+    let summary = run(
+        &scene,
+        &RunOptions {
+            out: out.clone(),
+            progress: false,
+            verbose: false,
+        },
+    )
+    .unwrap();
+    assert!(summary.failure.is_none(), "{:?}", summary.failure);
+    let pvd = read_pvd(out.join("blended.pvd")).unwrap();
+    let last = read_vtu(out.join(&pvd.last().unwrap().1)).unwrap();
+    assert!(last.point_array("phi").is_some() && last.point_array("B11").is_some());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn bad_elastic_inputs_name_the_key() {
+    assert!(load(ELASTIC).is_ok());
+    let cases = [
+        (
+            ELASTIC.replace("[[solid]]\ncentre = [0, 0]\nradius = 0.5\n", ""),
+            "scenes/x.toml: solid: model \"elastic\" needs at least one [[solid]] with centre = [x, y] and radius",
+        ),
+        (
+            ELASTIC.replace("shear-modulus = 4", "shear-modulus = 4\nformulation = \"oldroyd\""),
+            "scenes/x.toml: physics.formulation: unknown formulation \"oldroyd\"; expected one of thesis, thesis-sharp, blended",
+        ),
+        (
+            ELASTIC.replace("shear-modulus = 4\n", ""),
+            "scenes/x.toml: physics.shear-modulus: missing required key (model \"elastic\" needs G of the solid)",
+        ),
+        (
+            ELASTIC.replace("radius = 0.5", "radius = -0.5"),
+            "scenes/x.toml: solid[0].radius: must be positive, got -0.5",
+        ),
+        (
+            ELASTIC.replace("t-end = 0.2", "t-end = 0.2\n[time.adaptive]\ndt-min = 0.01"),
+            "scenes/x.toml: time.adaptive: model \"elastic\" runs with a fixed dt; remove [time.adaptive]",
+        ),
+        (
+            ELASTIC.replace("[[diagnostics]]", "[level-set]\nreinitialisation = \"clipping\"\nlambda = 1\n[[diagnostics]]"),
+            "scenes/x.toml: level-set.lambda: only reinitialisation \"implicit\" takes lambda",
+        ),
+        (
+            ELASTIC.replace("[[diagnostics]]", "[level-set]\nreinitialisation = \"redistance\"\n[[diagnostics]]"),
+            "scenes/x.toml: level-set.reinitialisation: unknown reinitialisation \"redistance\"; expected one of none, brute-force, clipping, implicit",
+        ),
+        (
+            ELASTIC.replace("radius = 0.5", "radius = 0.5\nradii = 1"),
+            "scenes/x.toml: solid[0].radii: unknown key; expected `centre` or `radius`",
+        ),
+        (
+            GOOD.replace("nu = 0.01", "nu = 0.01\nshear-modulus = 4"),
+            "scenes/x.toml: physics.shear-modulus: only model \"elastic\" takes this; the scene's model is \"navier-stokes\"",
+        ),
+        (
+            format!("{GOOD}[[diagnostics]]\ntype = \"shape\"\n"),
+            "scenes/x.toml: diagnostics[0].type: \"shape\" measures the solids of model \"elastic\"; this scene has none",
+        ),
+        (
+            format!("{GOOD}[output]\nfields = [\"velocity\", \"phi\"]\n"),
+            "scenes/x.toml: output.fields[1]: \"phi\" is a field of model \"elastic\"; this scene has none",
+        ),
+        (
+            format!("{GOOD}[[solid]]\ncentre = [0.5, 0.5]\nradius = 0.1\n"),
+            "scenes/x.toml: solid: only model \"elastic\" takes this; the scene's model is \"navier-stokes\"",
+        ),
+    ];
+    for (text, expected) in cases {
+        assert_eq!(error_of(&text), expected);
+    }
+    // the level-set methods with their parameters
+    for (table, ok) in [
+        ("stabilisation = \"supg\"\ndelta = 0.5", true),
+        ("reinitialisation = \"brute-force\"\nsubdivisions = 4", true),
+        ("reinitialisation = \"implicit\"\nlambda = 0.01", true),
+        ("reinitialisation = \"clipping\"\nband = 0.2", true),
+        ("delta = 0.5", false),
+    ] {
+        let text = ELASTIC.replace(
+            "[[diagnostics]]",
+            &format!("[level-set]\n{table}\n[[diagnostics]]"),
+        );
+        assert_eq!(load(&text).is_ok(), ok, "{table}: {:?}", load(&text).err());
+    }
 }

@@ -1085,10 +1085,7 @@ fn compile(
 
 /// The elastic model's keys: required and checked for `model = "elastic"`, rejected for
 /// the flow models (they would be silently ignored there).
-fn elastic_model(
-    file: &SceneFile,
-    source: &str,
-) -> Result<Option<ElasticModel>, SceneError> {
+fn elastic_model(file: &SceneFile, source: &str) -> Result<Option<ElasticModel>, SceneError> {
     let bad = |key: &str, message: String| invalid(source, key, message);
     let physics = &file.physics;
     if physics.model != Model::Elastic {
@@ -1159,8 +1156,7 @@ fn elastic_model(
     let Some(time) = &file.time else {
         return Err(bad(
             "time",
-            "missing required table (model \"elastic\" is unsteady: give scheme, dt, t-end)"
-                .into(),
+            "missing required table (model \"elastic\" is unsteady: give scheme, dt, t-end)".into(),
         ));
     };
     if time.adaptive.is_some() {
@@ -1242,10 +1238,7 @@ fn elastic_model(
         ReinitialisationName::BruteForce => {
             let subdivisions = ls.subdivisions.unwrap_or(8);
             if subdivisions == 0 {
-                return Err(bad(
-                    "level-set.subdivisions",
-                    "must be at least 1".into(),
-                ));
+                return Err(bad("level-set.subdivisions", "must be at least 1".into()));
             }
             Reinitialisation::BruteForce { subdivisions }
         }

@@ -113,9 +113,7 @@ pub(super) fn run(
     let mut outputs = Outputs::new(scene, &mesh, opts)?;
     let pb = progress_bar(scene, opts);
 
-    let mut state = flow
-        .start(&mesh, ts.t_start)
-        .map_err(HarnessError::from)?;
+    let mut state = flow.start(&mesh, ts.t_start).map_err(HarnessError::from)?;
     outputs.check_points(&state.assembler)?;
     let ndof = state.n_model_dofs();
     let mut series = TimeSeries::create(&opts.out, scene, ndof)?;
