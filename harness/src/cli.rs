@@ -223,6 +223,7 @@ pub fn report(opts: &ReportArgs) -> CliResult {
         // the elastic particle (issue #4): Jacobian check on a small mesh, the area table
         // against thesis Table 4.1, and the sweeps at maximum stretch
         ("jacobian-check", Levels { first: 2, last: 2 }),
+        ("levelset-area", Levels { first: 3, last: 6 }),
         (
             "area-table",
             Levels {
@@ -257,6 +258,25 @@ pub fn report(opts: &ReportArgs) -> CliResult {
             }
         } else {
             results.push(r);
+        }
+    }
+    for path in &opts.with {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("--with {}: cannot read: {e}", path.display()))?;
+        let other = SuiteResult::from_json(&text)
+            .map_err(|e| format!("--with {}: not a suite result: {e}", path.display()))?;
+        match results.iter_mut().find(|r| r.suite == other.suite) {
+            Some(r) if r.suite == "area-table" => crate::suites::area_table::merge(r, &other),
+            Some(_) => {
+                return Err(format!(
+                    "--with {}: suite `{}` was run by this report already; only area-table \
+                     results are merged",
+                    path.display(),
+                    other.suite
+                )
+                .into())
+            }
+            None => results.push(other),
         }
     }
     let mut info = crate::report::RunInfo::collect()
@@ -305,6 +325,11 @@ pub struct ReportArgs {
     /// takes the longest part of the report).
     #[arg(long, default_value_t = 6)]
     pub area_max_level: usize,
+    /// Suite results run separately (`eulerfsi verify … --json FILE`) to include: an
+    /// `area-table` result is merged into this run's area table (e.g. level 6, which takes
+    /// longest); any other suite is added as its own section.
+    #[arg(long = "with")]
+    pub with: Vec<PathBuf>,
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
     /// Linear solver of the MMS suites.

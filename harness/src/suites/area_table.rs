@@ -226,9 +226,7 @@ pub fn run(cfg: &AreaTableConfig) -> Result<SuiteResult, HarnessError> {
     let pb = super::progress(total_steps, "area-table");
     let mut series = serde_json::Map::new();
     let mut interfaces = serde_json::Map::new();
-    let mut beats: Vec<(String, bool)> = Vec::new();
     for formulation in &cfg.formulations {
-        let mut all_below = true;
         for level in cfg.levels.iter() {
             let shear = CylinderShearConfig {
                 level,
@@ -262,13 +260,7 @@ pub fn run(cfg: &AreaTableConfig) -> Result<SuiteResult, HarnessError> {
                         th[format!("area_{tk}")].clone(),
                     );
                     row.insert(format!("thesis_err_{tk}_pct"), json!(th_err));
-                    if !(err_pct < th_err) {
-                        all_below = false;
-                    }
                 }
-            }
-            if run.failure.is_some() {
-                all_below = false;
             }
             let stretch = at_time(&run.samples, 2.0);
             let end = at_time(&run.samples, cfg.t_end);
@@ -325,21 +317,9 @@ pub fn run(cfg: &AreaTableConfig) -> Result<SuiteResult, HarnessError> {
             }
             interfaces.insert(key, Value::Object(snaps));
         }
-        beats.push((formulation.clone(), all_below));
     }
     pb.finish_and_clear();
-    let n_beating = beats.iter().filter(|(_, b)| *b).count();
-    for (f, b) in &beats {
-        result
-            .summary
-            .insert(format!("below_thesis_{f}"), json!(*b as u8));
-    }
-    result
-        .summary
-        .insert("formulations_below_thesis".into(), json!(n_beating));
-    result
-        .summary
-        .insert("formulations_below_thesis_floor".into(), json!(1));
+    summarise(&mut result);
     let m = &mut result.meta;
     m.insert("key_columns".into(), json!(["formulation", "level"]));
     m.insert(
@@ -472,4 +452,75 @@ pub fn run_sweeps(
         )),
     );
     Ok(result)
+}
+
+/// The summary from the rows: per formulation whether its area error is below the thesis'
+/// at every level and time (and no run failed), and how many formulations are; the issue
+/// asks for at least one.
+pub fn summarise(result: &mut SuiteResult) {
+    let mut formulations: Vec<String> = Vec::new();
+    for row in &result.rows {
+        if let Some(f) = row["formulation"].as_str() {
+            if !formulations.iter().any(|g| g == f) {
+                formulations.push(f.to_string());
+            }
+        }
+    }
+    let below = |row: &Row| {
+        row["failure"].as_str().is_none_or(str::is_empty)
+            && ["t0", "t2", "t12"].iter().all(|t| {
+                let ours = row[&format!("err_{t}_pct")].as_f64();
+                let thesis = row[&format!("thesis_err_{t}_pct")].as_f64();
+                matches!((ours, thesis), (Some(o), Some(th)) if o < th)
+            })
+    };
+    let mut n = 0;
+    for f in &formulations {
+        let ok = result
+            .rows
+            .iter()
+            .filter(|r| r["formulation"].as_str() == Some(f))
+            .all(below);
+        n += ok as usize;
+        result
+            .summary
+            .insert(format!("below_thesis_{f}"), json!(ok as u8));
+    }
+    result
+        .summary
+        .insert("formulations_below_thesis".into(), json!(n));
+    result
+        .summary
+        .insert("formulations_below_thesis_floor".into(), json!(1));
+}
+
+/// Adds the rows, series and interfaces of `other` (the same suite run on other levels,
+/// e.g. the level-6 runs done separately) to `result`, rows ordered by formulation and
+/// level, and recomputes the summary.
+pub fn merge(result: &mut SuiteResult, other: &SuiteResult) {
+    for row in &other.rows {
+        let key = |r: &Row| (r["formulation"].clone(), r["level"].clone());
+        result.rows.retain(|r| key(r) != key(row));
+        result.rows.push(row.clone());
+    }
+    result.rows.sort_by_key(|r| {
+        (
+            r["formulation"].as_str().unwrap_or("").to_string(),
+            r["level"].as_u64().unwrap_or(0),
+        )
+    });
+    for key in ["series", "interfaces"] {
+        if let Some(Value::Object(theirs)) = other.meta.get(key) {
+            let entry = result
+                .meta
+                .entry(key.to_string())
+                .or_insert_with(|| Value::Object(serde_json::Map::new()));
+            if let Value::Object(ours) = entry {
+                for (k, v) in theirs {
+                    ours.insert(k.clone(), v.clone());
+                }
+            }
+        }
+    }
+    summarise(result);
 }
