@@ -34,7 +34,8 @@ pub struct VerifyArgs {
     /// Timing repeats per level (median and spread are reported).
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
-    /// Linear solver: faer, faer-metis or umfpack (with the feature), `+sc` for static
+    /// Linear solver: faer (METIS ordering), faer-colamd, faer-metis, umfpack (with the
+    /// feature), `+sc` for static
     /// condensation.
     #[arg(long, default_value = "faer+sc")]
     pub solver: String,
@@ -75,8 +76,13 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
         }
         "dfg-2d1" => {
             let levels = args.levels.unwrap_or(Levels { first: 1, last: 3 });
-            let reuse = args.jacobian_reuse.filter(|r| *r > 0.0);
-            crate::suites::dfg::run(levels, &args.solver, reuse, args.verbose)?
+            let cfg = crate::suites::dfg::Dfg1Config {
+                solver: args.solver.clone(),
+                reuse: args.jacobian_reuse.filter(|r| *r > 0.0),
+                quadrature: args.quadrature,
+                verbose: args.verbose,
+            };
+            crate::suites::dfg::run(levels, &cfg)?
         }
         "dfg-2d2" => {
             let levels = args.levels.unwrap_or(Levels { first: 2, last: 2 });
@@ -178,6 +184,8 @@ pub fn report(opts: &ReportArgs) -> CliResult {
                 last: opts.max_level.min(4),
             },
         ),
+        // one shedding run of about a minute; the finer levels are `verify dfg-2d2`
+        ("dfg-2d2", Levels { first: 2, last: 2 }),
     ];
     for (suite, levels) in runs {
         eprintln!(

@@ -435,6 +435,7 @@ fn suite_section(r: &SuiteResult, plots: &[PlotFile]) -> String {
         }
     }
     md.push_str(&summary_table(r));
+    md.push_str(&interval_table(r));
     for p in plots {
         md.push_str(&format!(
             "![{}](plots/{})\n",
@@ -445,6 +446,36 @@ fn suite_section(r: &SuiteResult, plots: &[PlotFile]) -> String {
     if !plots.is_empty() {
         md.push('\n');
     }
+    md
+}
+
+/// Values of the finest row against `meta.intervals = {column: [lo, hi]}` (published
+/// bounds, e.g. DFG 2D-2), one line per column; empty without intervals.
+fn interval_table(r: &SuiteResult) -> String {
+    let Some(intervals) = r.meta.get("intervals").and_then(Value::as_object) else {
+        return String::new();
+    };
+    let Some(last) = r.rows.last() else {
+        return String::new();
+    };
+    let mut md = String::from(
+        "| Value (finest row) | ours | published interval | inside |\n|---|---|---|---|\n",
+    );
+    for (k, iv) in intervals {
+        let (lo, hi) = (
+            iv[0].as_f64().unwrap_or(f64::NAN),
+            iv[1].as_f64().unwrap_or(f64::NAN),
+        );
+        let v = last.get(k).and_then(Value::as_f64).unwrap_or(f64::NAN);
+        let inside = if v >= lo && v <= hi { "✔" } else { "✘" };
+        md.push_str(&format!(
+            "| `{k}` | {} | [{}, {}] | {inside} |\n",
+            format::sig(v, 5),
+            format::sig(lo, 4),
+            format::sig(hi, 4)
+        ));
+    }
+    md.push('\n');
     md
 }
 

@@ -12,7 +12,8 @@
 //! Jacobian converges only linearly, but when the state moves little (small time steps, the
 //! last iterations of a steady solve) one factorisation costs as much as tens of solves, so
 //! contraction by ρ ≈ 0.3 per solve is cheaper than quadratic convergence per factorisation.
-//! When a stale step does not contract by ρ it is discarded and retried with a fresh
+//! A stale step that decreases ‖R‖ by less than ρ is kept and the next iteration gets a fresh
+//! Jacobian; one that does not decrease ‖R‖ at all is discarded and redone with a fresh
 //! Jacobian (then with the usual line search), so reuse never makes Newton fail where the
 //! exact method succeeds. The factorisation lives in the caller's [`LinearSolver`]; the
 //! caller's [`JacobianCache`] records whether it is valid, so an unsteady driver can keep
@@ -100,7 +101,7 @@ pub struct NewtonReport {
     pub iterations: usize,
     /// Jacobians assembled and factored in this solve (= iterations for exact Newton).
     pub factorisations: usize,
-    /// Steps with a stale Jacobian that did not contract and were redone with a fresh one.
+    /// Steps with a stale Jacobian that did not decrease ‖R‖ and were redone with a fresh one.
     pub rejected_stale_steps: usize,
     /// ‖R‖₂ before each step and after the last.
     pub residuals: Vec<f64>,
@@ -242,7 +243,8 @@ pub fn solve_with_cache(
             report.assemble_s += t.elapsed().as_secs_f64();
             let trial = norm(&r_trial);
             let rho = contraction.unwrap_or(0.0);
-            if !(trial.is_finite() && (trial <= rho * res || trial <= tol)) {
+            if !(trial.is_finite() && trial < res) {
+                // no decrease: discard the step and redo it with a fresh Jacobian
                 cache.valid = false;
                 report.rejected_stale_steps += 1;
                 k -= 1;
@@ -250,6 +252,10 @@ pub fn solve_with_cache(
                     eprintln!("  newton   : stale Jacobian gives |R| = {trial:.3e}, refreshing");
                 }
                 continue;
+            }
+            if trial > rho * res && trial > tol {
+                // a decrease, but too slow: keep the step, refresh for the next one
+                cache.valid = false;
             }
             x.copy_from_slice(&x_trial);
             std::mem::swap(&mut r, &mut r_trial);

@@ -54,6 +54,12 @@ pub struct UnsteadyState {
     /// (kᵢ, θᵢ) of the operator whose Jacobian `jacobian` refers to: the cache is dropped
     /// when the step size or θ changes (e.g. between Fractional-Step-θ sub-steps).
     operator: Option<(f64, f64)>,
+    /// Start Newton from the linear extrapolation xⁿ + (k/kₚ)(xⁿ − xⁿ⁻¹) of the last two
+    /// states instead of xⁿ (one-sub-step schemes only): its error is O(k²) instead of
+    /// O(k), which saves Newton iterations, most with a reused Jacobian. Off by default.
+    pub extrapolate: bool,
+    /// xⁿ⁻¹ and the step size that led from it to xⁿ, for the extrapolation.
+    previous: Option<(Vec<f64>, f64)>,
     pub assemble_s: f64,
     pub factor_s: f64,
     pub solve_s: f64,
@@ -129,6 +135,8 @@ impl<'a> UnsteadyFlow<'a> {
             newton_iterations: 0,
             jacobian: JacobianCache::new(),
             operator: None,
+            extrapolate: false,
+            previous: None,
             assemble_s: 0.0,
             factor_s: 0.0,
             solve_s: 0.0,
@@ -153,9 +161,19 @@ impl<'a> UnsteadyFlow<'a> {
         solver: &mut dyn LinearSolver,
     ) -> Result<Vec<NewtonReport>, FlowError> {
         let mut reports = Vec::new();
-        for (ki, theta) in self.scheme.substeps(k) {
+        let substeps = self.scheme.substeps(k);
+        let single = substeps.len() == 1;
+        for (ki, theta) in substeps {
             let (t_old, t_new) = (state.t, state.t + ki);
             let old = state.x.clone();
+            if state.extrapolate && single {
+                if let Some((prev, k_prev)) = &state.previous {
+                    let s = ki / k_prev;
+                    for (x, p) in state.x.iter_mut().zip(prev) {
+                        *x += s * (*x - p);
+                    }
+                }
+            }
             let f_new = self.forcing.map(|f| move |x: [f64; 2]| f(x, t_new));
             let f_old = self.forcing.map(|f| move |x: [f64; 2]| f(x, t_old));
             let kernel = NavierStokes {
@@ -190,6 +208,7 @@ impl<'a> UnsteadyFlow<'a> {
                 shift_pressure_to_zero_mean(&state.assembler, &mut state.x);
             }
             state.t = t_new;
+            state.previous = (state.extrapolate && single).then(|| (old, ki));
             state.newton_iterations += rep.iterations;
             state.assemble_s += rep.assemble_s;
             state.factor_s += rep.factor_s;

@@ -47,15 +47,106 @@ pub struct DfgValues {
     pub assemble_s: f64,
     pub factor_s: f64,
     pub solve_s: f64,
+    /// The jumps of p_h between the two cells that share each probe point (front, back):
+    /// how much the choice of cell could move Δp (issue #3 question (a)).
+    pub p_jump: [f64; 2],
+    /// |u_h| on the [`SPEED_GRID`] (NaN outside the fluid).
+    pub speed: Vec<f64>,
 }
 
-/// One level of 2D-1; `reuse`: ρ of the Newton Jacobian reuse (None: exact Newton).
-pub fn solve_level(
-    level: usize,
-    solver: &str,
-    reuse: Option<f64>,
-    verbose: bool,
-) -> Result<DfgValues, HarnessError> {
+/// The grid of the velocity-magnitude picture: [0, 0.7] × [0, 0.41], (nx, ny) points.
+pub const SPEED_GRID: ([f64; 2], [f64; 2], usize, usize) = ([0.0, 0.7], [0.0, 0.41], 121, 71);
+
+/// |u_h| at the points of a regular grid (x outer range, y, nx, ny), row-major with y outer;
+/// NaN where no cell contains the point. Each cell is searched only for the grid points in
+/// its bounding box, so the cost is one pass over the cells.
+pub fn sample_speed(
+    mesh: &eulerfsi::mesh::QuadMesh,
+    dofs: &eulerfsi::dofmap::DofMap,
+    x: &[f64],
+    grid: ([f64; 2], [f64; 2], usize, usize),
+) -> Vec<f64> {
+    let (xr, yr, nx, ny) = grid;
+    let (dx, dy) = ((xr[1] - xr[0]) / (nx - 1) as f64, (yr[1] - yr[0]) / (ny - 1) as f64);
+    let mut out = vec![f64::NAN; nx * ny];
+    let (u1, u2) = (dofs.fields[0].offset, dofs.fields[1].offset);
+    for c in 0..mesh.n_cells() {
+        let nodes = mesh.cell_geometry(c);
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for n in &nodes {
+            for d in 0..2 {
+                lo[d] = lo[d].min(n[d]);
+                hi[d] = hi[d].max(n[d]);
+            }
+        }
+        let i0 = ((lo[0] - xr[0]) / dx).ceil().max(0.0) as usize;
+        let i1 = (((hi[0] - xr[0]) / dx).floor() as isize).min(nx as isize - 1);
+        let j0 = ((lo[1] - yr[0]) / dy).ceil().max(0.0) as usize;
+        let j1 = (((hi[1] - yr[0]) / dy).floor() as isize).min(ny as isize - 1);
+        if i1 < 0 || j1 < 0 {
+            continue;
+        }
+        for j in j0..=j1 as usize {
+            for i in i0..=i1 as usize {
+                if out[j * nx + i].is_finite() {
+                    continue;
+                }
+                let p = [xr[0] + i as f64 * dx, yr[0] + j as f64 * dy];
+                if let Some(s) = probe::locate_in_cell(mesh, c, p) {
+                    let phi = eulerfsi::element::q2::values(s);
+                    let q = &dofs.cell_q2_nodes[c];
+                    let a: f64 = (0..9).map(|k| phi[k] * x[u1 + q[k]]).sum();
+                    let b: f64 = (0..9).map(|k| phi[k] * x[u2 + q[k]]).sum();
+                    out[j * nx + i] = a.hypot(b);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The values of the P1disc pressure at `p` in each cell that contains it.
+fn pressure_per_cell(
+    mesh: &eulerfsi::mesh::QuadMesh,
+    dofs: &eulerfsi::dofmap::DofMap,
+    x: &[f64],
+    p: [f64; 2],
+) -> Vec<f64> {
+    let off = dofs.field("p").expect("flow has a pressure").offset;
+    (0..mesh.n_cells())
+        .filter(|&c| probe::locate_in_cell(mesh, c, p).is_some())
+        .map(|c| {
+            let psi = eulerfsi::element::p1_disc::values(p, mesh.cell_geometry(c)[8]);
+            (0..3).map(|k| psi[k] * x[off + 3 * c + k]).sum()
+        })
+        .collect()
+}
+
+/// How a 2D-1 level is solved.
+#[derive(Debug, Clone)]
+pub struct Dfg1Config {
+    pub solver: String,
+    /// ρ of the Newton Jacobian reuse (None: exact Newton).
+    pub reuse: Option<f64>,
+    /// Gauss points per direction.
+    pub quadrature: usize,
+    pub verbose: bool,
+}
+
+impl Default for Dfg1Config {
+    fn default() -> Self {
+        Self {
+            solver: "faer+sc".into(),
+            reuse: None,
+            quadrature: 3,
+            verbose: false,
+        }
+    }
+}
+
+/// One level of 2D-1.
+pub fn solve_level(level: usize, cfg: &Dfg1Config) -> Result<DfgValues, HarnessError> {
+    let (solver, reuse, verbose) = (cfg.solver.as_str(), cfg.reuse, cfg.verbose);
     let t = Instant::now();
     let mesh = dfg_channel()
         .map_err(|e| HarnessError::Other(format!("DFG coarse mesh: {e}")))?
@@ -71,7 +162,7 @@ pub fn solve_level(
             ("cylinder", VelocityBc::Dirichlet(&zero)),
             ("outflow", VelocityBc::DoNothing),
         ],
-        quadrature: 3,
+        quadrature: cfg.quadrature,
         newton: NewtonSettings {
             verbose,
             abs_tol: 1e-11,
@@ -98,6 +189,13 @@ pub fn solve_level(
             .ok_or_else(|| HarnessError::Other(format!("pressure probe {pt:?} outside the mesh")))
     };
     let dp = p([0.15, 0.2])? - p([0.25, 0.2])?;
+    let jump = |pt| {
+        let v = pressure_per_cell(&mesh, dofs, &x, pt);
+        v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            - v.iter().copied().fold(f64::INFINITY, f64::min)
+    };
+    let p_jump = [jump([0.15, 0.2]), jump([0.25, 0.2])];
+    let speed = sample_speed(&mesh, dofs, &x, SPEED_GRID);
     Ok(DfgValues {
         ndof: dofs.n_dofs,
         cd,
@@ -109,15 +207,13 @@ pub fn solve_level(
         assemble_s: newton.assemble_s + disc.setup_s,
         factor_s: newton.factor_s,
         solve_s: newton.solve_s,
+        p_jump,
+        speed,
     })
 }
 
-pub fn run(
-    levels: Levels,
-    solver: &str,
-    reuse: Option<f64>,
-    verbose: bool,
-) -> Result<SuiteResult, HarnessError> {
+pub fn run(levels: Levels, cfg: &Dfg1Config) -> Result<SuiteResult, HarnessError> {
+    let solver = cfg.solver.as_str();
     let refv = reference("dfg-2d1.json")?;
     let (cd_ref, cl_ref, dp_ref) = (
         refv["cd"].as_f64().unwrap_or(f64::NAN),
@@ -127,9 +223,10 @@ pub fn run(
     let mut result = SuiteResult::new("dfg-2d1");
     let pb = super::progress(levels.iter().count(), "dfg-2d1");
     let mut best: Option<(usize, f64)> = None;
+    let mut finest_speed = None;
     for level in levels.iter() {
         pb.set_message(format!("level {level}"));
-        let v = solve_level(level, solver, reuse, verbose)?;
+        let v = solve_level(level, cfg)?;
         let (ecd, ecl, edp) = (
             ((v.cd - cd_ref) / cd_ref).abs(),
             ((v.cl - cl_ref) / cl_ref).abs(),
@@ -151,7 +248,9 @@ pub fn run(
         row.insert("assemble_s".into(), json!(v.assemble_s));
         row.insert("factor_s".into(), json!(v.factor_s));
         row.insert("solve_s".into(), json!(v.solve_s));
-        if verbose {
+        row.insert("p_jump_front".into(), json!(v.p_jump[0]));
+        row.insert("p_jump_back".into(), json!(v.p_jump[1]));
+        if cfg.verbose {
             pb.println(format!(
                 "dfg-2d1 level {level}: {}",
                 serde_json::Value::Object(row.clone())
@@ -161,6 +260,7 @@ pub fn run(
             best = Some((level, v.wall_s));
         }
         result.rows.push(row);
+        finest_speed = Some((level, v.speed));
         pb.inc(1);
     }
     pb.finish_and_clear();
@@ -185,6 +285,24 @@ pub fn run(
             .insert("wall_s_first_level_meeting_all".into(), json!(wall));
     }
     let m = &mut result.meta;
+    if let Some((level, speed)) = finest_speed {
+        let (xr, yr, nx, ny) = SPEED_GRID;
+        // 4 significant digits are plenty for a picture and keep the JSON small
+        let values: Vec<serde_json::Value> = speed
+            .iter()
+            .map(|v| {
+                if v.is_finite() {
+                    json!((v * 1e4).round() / 1e4)
+                } else {
+                    serde_json::Value::Null
+                }
+            })
+            .collect();
+        m.insert(
+            "velocity_magnitude".into(),
+            json!({"level": level, "x": xr, "y": yr, "nx": nx, "ny": ny, "values": values}),
+        );
+    }
     m.insert("key_columns".into(), json!(["level"]));
     m.insert(
         "error_columns".into(),
@@ -202,11 +320,18 @@ pub fn run(
         json!(format!(
             "Schäfer & Turek (1996) 2D-1 on a 56-cell coarse quad mesh refined L times, the \
              cylinder followed exactly (refined nodes projected on the circle, isoparametric \
-             Q2 there). Newton from rest. C_D, C_L from the volume (Babuška–Miller) \
+             Q2 there), {} Gauss points per direction. Newton from rest. C_D, C_L from the volume (Babuška–Miller) \
              formulation, Δp = p(0.15,0.2) − p(0.25,0.2). Reference: C_D = {cd_ref}, \
              C_L = {cl_ref}, Δp = {dp_ref} (`references/dfg-2d1.json`). `err_*` are relative \
              errors; `wall_s` is the whole run of the level (mesh to forces), one thread, \
-             solver `{solver}`; h is the size of the ring cells at the cylinder (0.1/2^L)."
+             solver `{solver}`{}; h is the size of the ring cells at the cylinder (0.1/2^L). \
+             `p_jump_front`/`p_jump_back`: the jump of the discontinuous p_h between the two \
+             cells that share the probe point (a vertex on the cylinder at every level); Δp \
+             uses their average.",
+            cfg.quadrature,
+            cfg.reuse.map_or(String::new(), |r| format!(
+                ", Newton keeping the factorisation while ‖R‖ contracts by {r}"
+            ))
         )),
     );
     Ok(result)

@@ -214,9 +214,11 @@ pub fn solve_level(cfg: &ShedConfig) -> Result<ShedValues, HarnessError> {
         Some(contraction) => JacobianUpdate::WhileContracting { contraction },
         None => JacobianUpdate::EveryStep,
     };
+    // ‖R‖ ≤ 1e-8: the forces are entries of the residual (C = 20 F), so this moves C_D and
+    // C_L by ~1e-7, and the velocity by ~ k/h² · 1e-8; stricter only costs solves
     let newton = NewtonSettings {
         verbose: cfg.verbose,
-        abs_tol: 1e-10,
+        abs_tol: 1e-8,
         rel_tol: 1e-12,
         jacobian,
         ..NewtonSettings::default()
@@ -243,7 +245,28 @@ pub fn solve_level(cfg: &ShedConfig) -> Result<ShedValues, HarnessError> {
     };
     let (disc, mut x0) = steady.discretise(&mesh)?;
     let mut lu = make_solver(&cfg.solver, &disc.assembler.dofs)?;
-    steady.solve_on(&disc, &mut x0, lu.as_mut())?;
+    // Newton from rest does not converge at Re = 100: continuation in ν (Re 10, 30, 100)
+    for nu in [1e-2, 3e-3, NU] {
+        SteadyFlow {
+            nu,
+            boundary: steady
+                .boundary
+                .iter()
+                .map(|(n, bc)| {
+                    (
+                        *n,
+                        match bc {
+                            VelocityBc::Dirichlet(g) => VelocityBc::Dirichlet(*g),
+                            VelocityBc::DoNothing => VelocityBc::DoNothing,
+                        },
+                    )
+                })
+                .collect(),
+            newton: steady.newton.clone(),
+            ..steady
+        }
+        .solve_on(&disc, &mut x0, lu.as_mut())?;
+    }
     let steady_s = wall.elapsed().as_secs_f64();
     drop(disc);
 
@@ -266,6 +289,7 @@ pub fn solve_level(cfg: &ShedConfig) -> Result<ShedValues, HarnessError> {
     let mut state = flow.start(&mesh, &|_| [0.0, 0.0], 0.0)?;
     // same mesh, same fields: the dof numbering is the steady one
     state.x.copy_from_slice(&x0);
+    state.extrapolate = true;
     let cyl = mesh
         .boundary_part("cylinder")
         .expect("the DFG mesh has a cylinder");

@@ -6,7 +6,7 @@
 //! column_counts_ata}`), which take an explicit column permutation, so the ordering can be
 //! chosen ([`Ordering`]): COLAMD as faer does, AMD on A + Aᵀ (Amestoy, Davis, Duff 1996; the
 //! ordering of UMFPACK's symmetric strategy), AMD on AᵀA, nested dissection (`nd.rs`),
-//! METIS on AᵀA (feature `umfpack`), or a permutation supplied by the caller. The pipeline
+//! METIS on AᵀA (vendored METIS, `metis.rs`), or a permutation supplied by the caller. The pipeline
 //! after the ordering is the one of faer's `factorize_symbolic_lu`: column elimination
 //! tree of A·Q, its postorder, column counts of the Cholesky factor of (AQ)ᵀ(AQ) (the
 //! George–Ng bound on the LU structure under any row pivoting), then the
@@ -74,9 +74,8 @@ pub enum Ordering {
     /// Nested dissection with separators that split G(AᵀA) (see `linsolve::nd`), AMD on
     /// the small parts.
     NestedDissection,
-    /// METIS nested dissection on the pattern of AᵀA (Karypis & Kumar 1998), obtained from
-    /// UMFPACK's symbolic analysis (system SuiteSparse, feature `umfpack`).
-    #[cfg(feature = "umfpack")]
+    /// METIS nested dissection on the pattern of AᵀA (Karypis & Kumar 1998), from the
+    /// vendored METIS (`linsolve::metis`), in every build.
     Metis,
     /// A caller-supplied column permutation: `perm[k]` is the original column eliminated
     /// k-th. It is postordered on the column elimination tree (an equivalent reordering of
@@ -84,22 +83,20 @@ pub enum Ordering {
     Given(Vec<usize>),
 }
 
-/// The ordering [`FaerLu::new`] uses: METIS on AᵀA when built with the `umfpack` feature
-/// (SuiteSparse available), COLAMD otherwise.
+/// The ordering [`FaerLu::new`] uses: METIS on AᵀA, in every build (vendored METIS).
 ///
-/// Measured on the Stokes Q2/P1disc matrices L5–L7 (one thread, numeric factorisation with
-/// the symbolic analysis reused; figures in the `lu_orderings` example's output and the
-/// lead's report): METIS gives the least fill of L+U and the fastest numeric factorisation
-/// (L6 ≈ 0.65×, L7 ≈ 0.55× the COLAMD time), at the price of a slower symbolic analysis
-/// that a Newton loop pays once per mesh. Of the orderings available without SuiteSparse,
-/// COLAMD is best: AMD on A + Aᵀ more than doubles the fill (partial pivoting on the zero
+/// Measured on the Stokes Q2/P1disc matrices L5–L7 (issue #2, one thread, numeric
+/// factorisation with the symbolic analysis reused) METIS gives the least fill of L+U and the
+/// fastest numeric factorisation (L6 ≈ 0.65×, L7 ≈ 0.55× the COLAMD time), at the price of a
+/// slower symbolic analysis that a Newton loop pays once per mesh; on the DFG 2D-1 level-3
+/// Newton solve (5 factorisations, symbolic included) with static condensation: 3.7 s
+/// against COLAMD's 5.5 s, same run. COLAMD (`faer-colamd`) is the best of the orderings
+/// without METIS: AMD on A + Aᵀ more than doubles the fill (partial pivoting on the zero
 /// pressure block leaves the diagonal, so the symmetric structure AMD orders for is not the
 /// one the LU produces), AMD on AᵀA and this crate's level-structure nested dissection are
 /// 5–15% worse than COLAMD.
 pub fn default_ordering() -> Ordering {
-    // The same in every build, so that "faer" means one thing in every report; the faster
-    // METIS ordering (feature `umfpack`) is the solver name `faer-metis`.
-    Ordering::Colamd
+    Ordering::Metis
 }
 
 impl Ordering {
@@ -110,7 +107,6 @@ impl Ordering {
             Ordering::AmdSym => "amd(A+At)",
             Ordering::AmdAtA => "amd(AtA)",
             Ordering::NestedDissection => "nd",
-            #[cfg(feature = "umfpack")]
             Ordering::Metis => "metis(AtA)",
             Ordering::Given(_) => "given",
         }
@@ -361,9 +357,8 @@ impl FaerLu {
                     inv[j] = k;
                 }
             }
-            #[cfg(feature = "umfpack")]
             Ordering::Metis => {
-                fwd = super::umfpack::metis_column_ordering(a)?;
+                fwd = super::metis::metis_column_ordering(pat)?;
                 for (k, &j) in fwd.iter().enumerate() {
                     inv[j] = k;
                 }
@@ -735,7 +730,7 @@ fn validate_pattern(p: &SparsityPattern) -> Result<(), LinearSolverError> {
 
 /// Pattern of AᵀA (symmetric, sorted columns, diagonal omitted): columns j and k are
 /// adjacent when they share a row of A.
-fn ata_pattern(p: &SparsityPattern) -> (Vec<usize>, Vec<usize>) {
+pub(crate) fn ata_pattern(p: &SparsityPattern) -> (Vec<usize>, Vec<usize>) {
     let (n, cp, ri) = (p.n(), p.col_ptr(), p.row_idx());
     let (tcp, tri, _) = transpose_pattern(p);
     let mut mark = vec![usize::MAX; n];
@@ -921,7 +916,6 @@ pub(crate) mod tests {
             Ordering::AmdSym,
             Ordering::AmdAtA,
             Ordering::NestedDissection,
-            #[cfg(feature = "umfpack")]
             Ordering::Metis,
             Ordering::Given((0..n).rev().collect()),
         ]

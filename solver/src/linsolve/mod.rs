@@ -5,6 +5,7 @@ use crate::sparse::CscMatrix;
 
 pub mod condensation;
 pub mod faer_lu;
+pub mod metis;
 pub mod nd;
 pub mod testmat;
 #[cfg(feature = "umfpack")]
@@ -56,9 +57,8 @@ pub trait LinearSolver: Send {
 
 /// Names accepted by [`solver_by_name`].
 pub fn available_solvers() -> Vec<&'static str> {
-    let mut v = vec!["faer"];
+    let mut v = vec!["faer", "faer-colamd", "faer-metis"];
     if cfg!(feature = "umfpack") {
-        v.push("faer-metis");
         v.push("umfpack");
     }
     v
@@ -72,7 +72,9 @@ pub fn default_solver() -> Box<dyn LinearSolver> {
 pub fn solver_by_name(name: &str) -> Result<Box<dyn LinearSolver>, LinearSolverError> {
     match name {
         "faer" => Ok(Box::new(faer_lu::FaerLu::new())),
-        #[cfg(feature = "umfpack")]
+        "faer-colamd" => Ok(Box::new(faer_lu::FaerLu::with_ordering(
+            faer_lu::Ordering::Colamd,
+        ))),
         "faer-metis" => Ok(Box::new(faer_lu::FaerLu::with_ordering(
             faer_lu::Ordering::Metis,
         ))),
