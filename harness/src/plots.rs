@@ -454,6 +454,191 @@ where
     r.map_err(|e| e.to_string())
 }
 
+fn f64_array(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())
+        .unwrap_or_default()
+}
+
+/// C_D (top) and C_L (bottom) against t from `meta.series = {level, t: [..], cd: [..],
+/// cl: [..]}` (the unsteady DFG suite). `None` without a series.
+pub fn force_history_svg(result: &SuiteResult) -> Option<String> {
+    let s = result.meta.get("series")?;
+    let t = f64_array(&s["t"]);
+    let cd = f64_array(&s["cd"]);
+    let cl = f64_array(&s["cl"]);
+    if t.is_empty() || t.len() != cd.len() || t.len() != cl.len() {
+        return None;
+    }
+    let level = s["level"].as_u64().unwrap_or(0);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (SIZE.0, SIZE.1 + 120)).into_drawing_area();
+        root.fill(&WHITE).ok()?;
+        let (top, bottom) = root.split_vertically((SIZE.1 + 120) / 2);
+        let (t0, t1) = (t[0], *t.last()?);
+        for (area, values, name, colour) in [
+            (&top, &cd, "C_D", PALETTE[0]),
+            (&bottom, &cl, "C_L", PALETTE[3]),
+        ] {
+            let finite = values.iter().copied().filter(|v| v.is_finite());
+            let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+            if !lo.is_finite() {
+                return None;
+            }
+            let pad = 0.05 * (hi - lo).max(1e-12);
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!("{name} against t (level {level})"),
+                    ("sans-serif", 16),
+                )
+                .margin(10)
+                .x_label_area_size(36)
+                .y_label_area_size(60)
+                .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
+                .ok()?;
+            chart
+                .configure_mesh()
+                .x_desc("t")
+                .y_desc(name)
+                .label_style(("sans-serif", 12))
+                .bold_line_style(RGBColor(225, 225, 225))
+                .max_light_lines(0)
+                .draw()
+                .ok()?;
+            chart
+                .draw_series(LineSeries::new(
+                    t.iter().copied().zip(values.iter().copied()),
+                    colour.stroke_width(1),
+                ))
+                .ok()?;
+        }
+        root.present().ok()?;
+    }
+    Some(svg)
+}
+
+/// A colour map from 0 (dark blue) over green to 1 (yellow) ("viridis"-like, 5 stops).
+fn colour_map(v: f64) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 5] = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let v = if v.is_finite() {
+        v.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let x = v * (STOPS.len() - 1) as f64;
+    let i = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - i as f64;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    let mix = |p: f64, q: f64| (p + f * (q - p)).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// The heat map of |u| from `meta.velocity_magnitude = {level, x: [x0, x1], y: [y0, y1],
+/// nx, ny, values: [row-major, y outer]}` (NaN or null: outside the fluid, drawn white).
+pub fn velocity_magnitude_svg(result: &SuiteResult) -> Option<String> {
+    let v = result.meta.get("velocity_magnitude")?;
+    let (x, y) = (f64_array(&v["x"]), f64_array(&v["y"]));
+    let (nx, ny) = (v["nx"].as_u64()? as usize, v["ny"].as_u64()? as usize);
+    let values = f64_array(&v["values"]);
+    if x.len() != 2 || y.len() != 2 || nx < 2 || ny < 2 || values.len() != nx * ny {
+        return None;
+    }
+    let vmax = values
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
+    if vmax <= 0.0 {
+        return None;
+    }
+    let (x, y) = ([x[0], x[1]], [y[0], y[1]]);
+    let (dx, dy) = (
+        (x[1] - x[0]) / (nx - 1) as f64,
+        (y[1] - y[0]) / (ny - 1) as f64,
+    );
+    let width = 760u32;
+    let height = ((width - 140) as f64 * (y[1] - y[0]) / (x[1] - x[0])) as u32 + 90;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
+        root.fill(&WHITE).ok()?;
+        let (main, bar) = root.split_horizontally(width - 70);
+        let mut chart = ChartBuilder::on(&main)
+            .caption(
+                format!(
+                    "|u| (level {}, max {:.3})",
+                    v["level"].as_u64().unwrap_or(0),
+                    vmax
+                ),
+                ("sans-serif", 16),
+            )
+            .margin(8)
+            .x_label_area_size(30)
+            .y_label_area_size(44)
+            .build_cartesian_2d(x[0]..x[1], y[0]..y[1])
+            .ok()?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .label_style(("sans-serif", 12))
+            .draw()
+            .ok()?;
+        chart
+            .draw_series((0..ny).flat_map(|j| {
+                let values = &values;
+                (0..nx).filter_map(move |i| {
+                    let val = values[j * nx + i];
+                    val.is_finite().then(|| {
+                        let (cx, cy) = (x[0] + i as f64 * dx, y[0] + j as f64 * dy);
+                        Rectangle::new(
+                            [
+                                (cx - 0.5 * dx, cy - 0.5 * dy),
+                                (cx + 0.5 * dx, cy + 0.5 * dy),
+                            ],
+                            colour_map(val / vmax).filled(),
+                        )
+                    })
+                })
+            }))
+            .ok()?;
+        // colour bar
+        let mut cb = ChartBuilder::on(&bar)
+            .margin_top(34)
+            .margin_bottom(38)
+            .margin_right(30)
+            .y_label_area_size(0)
+            .right_y_label_area_size(34)
+            .build_cartesian_2d(0.0..1.0, 0.0..vmax)
+            .ok()?;
+        cb.configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .label_style(("sans-serif", 11))
+            .draw()
+            .ok()?;
+        let steps = 64;
+        cb.draw_series((0..steps).map(|k| {
+            let (a, b) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
+            Rectangle::new(
+                [(0.0, a * vmax), (1.0, b * vmax)],
+                colour_map(0.5 * (a + b)).filled(),
+            )
+        }))
+        .ok()?;
+        root.present().ok()?;
+    }
+    Some(svg)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -547,182 +732,4 @@ mod tests {
         assert_eq!(tick(1e-7), "1e-7");
         assert_eq!(tick(200.0), "200");
     }
-}
-
-fn f64_array(v: &serde_json::Value) -> Vec<f64> {
-    v.as_array()
-        .map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())
-        .unwrap_or_default()
-}
-
-/// C_D (top) and C_L (bottom) against t from `meta.series = {level, t: [..], cd: [..],
-/// cl: [..]}` (the unsteady DFG suite). `None` without a series.
-pub fn force_history_svg(result: &SuiteResult) -> Option<String> {
-    let s = result.meta.get("series")?;
-    let t = f64_array(&s["t"]);
-    let cd = f64_array(&s["cd"]);
-    let cl = f64_array(&s["cl"]);
-    if t.is_empty() || t.len() != cd.len() || t.len() != cl.len() {
-        return None;
-    }
-    let level = s["level"].as_u64().unwrap_or(0);
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (SIZE.0, SIZE.1 + 120)).into_drawing_area();
-        root.fill(&WHITE).ok()?;
-        let (top, bottom) = root.split_vertically((SIZE.1 + 120) / 2);
-        let (t0, t1) = (t[0], *t.last()?);
-        for (area, values, name, colour) in [
-            (&top, &cd, "C_D", PALETTE[0]),
-            (&bottom, &cl, "C_L", PALETTE[3]),
-        ] {
-            let finite = values.iter().copied().filter(|v| v.is_finite());
-            let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            });
-            if !lo.is_finite() {
-                return None;
-            }
-            let pad = 0.05 * (hi - lo).max(1e-12);
-            let mut chart = ChartBuilder::on(area)
-                .caption(
-                    format!("{name} against t (level {level})"),
-                    ("sans-serif", 16),
-                )
-                .margin(10)
-                .x_label_area_size(36)
-                .y_label_area_size(60)
-                .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
-                .ok()?;
-            chart
-                .configure_mesh()
-                .x_desc("t")
-                .y_desc(name)
-                .label_style(("sans-serif", 12))
-                .bold_line_style(RGBColor(225, 225, 225))
-                .max_light_lines(0)
-                .draw()
-                .ok()?;
-            chart
-                .draw_series(LineSeries::new(
-                    t.iter().copied().zip(values.iter().copied()),
-                    colour.stroke_width(1),
-                ))
-                .ok()?;
-        }
-        root.present().ok()?;
-    }
-    Some(svg)
-}
-
-/// A colour map from 0 (dark blue) over green to 1 (yellow) ("viridis"-like, 5 stops).
-fn colour_map(v: f64) -> RGBColor {
-    const STOPS: [(f64, f64, f64); 5] = [
-        (68.0, 1.0, 84.0),
-        (59.0, 82.0, 139.0),
-        (33.0, 145.0, 140.0),
-        (94.0, 201.0, 98.0),
-        (253.0, 231.0, 37.0),
-    ];
-    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
-    let x = v * (STOPS.len() - 1) as f64;
-    let i = (x.floor() as usize).min(STOPS.len() - 2);
-    let f = x - i as f64;
-    let (a, b) = (STOPS[i], STOPS[i + 1]);
-    let mix = |p: f64, q: f64| (p + f * (q - p)).round() as u8;
-    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
-}
-
-/// The heat map of |u| from `meta.velocity_magnitude = {level, x: [x0, x1], y: [y0, y1],
-/// nx, ny, values: [row-major, y outer]}` (NaN or null: outside the fluid, drawn white).
-pub fn velocity_magnitude_svg(result: &SuiteResult) -> Option<String> {
-    let v = result.meta.get("velocity_magnitude")?;
-    let (x, y) = (f64_array(&v["x"]), f64_array(&v["y"]));
-    let (nx, ny) = (v["nx"].as_u64()? as usize, v["ny"].as_u64()? as usize);
-    let values = f64_array(&v["values"]);
-    if x.len() != 2 || y.len() != 2 || nx < 2 || ny < 2 || values.len() != nx * ny {
-        return None;
-    }
-    let vmax = values
-        .iter()
-        .copied()
-        .filter(|v| v.is_finite())
-        .fold(0.0, f64::max);
-    if vmax <= 0.0 {
-        return None;
-    }
-    let (x, y) = ([x[0], x[1]], [y[0], y[1]]);
-    let (dx, dy) = ((x[1] - x[0]) / (nx - 1) as f64, (y[1] - y[0]) / (ny - 1) as f64);
-    let width = 760u32;
-    let height = ((width - 140) as f64 * (y[1] - y[0]) / (x[1] - x[0])) as u32 + 90;
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
-        root.fill(&WHITE).ok()?;
-        let (main, bar) = root.split_horizontally(width - 70);
-        let mut chart = ChartBuilder::on(&main)
-            .caption(
-                format!(
-                    "|u| (level {}, max {:.3})",
-                    v["level"].as_u64().unwrap_or(0),
-                    vmax
-                ),
-                ("sans-serif", 16),
-            )
-            .margin(8)
-            .x_label_area_size(30)
-            .y_label_area_size(44)
-            .build_cartesian_2d(x[0]..x[1], y[0]..y[1])
-            .ok()?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .label_style(("sans-serif", 12))
-            .draw()
-            .ok()?;
-        chart
-            .draw_series((0..ny).flat_map(|j| {
-                let values = &values;
-                (0..nx).filter_map(move |i| {
-                    let val = values[j * nx + i];
-                    val.is_finite().then(|| {
-                        let (cx, cy) = (x[0] + i as f64 * dx, y[0] + j as f64 * dy);
-                        Rectangle::new(
-                            [
-                                (cx - 0.5 * dx, cy - 0.5 * dy),
-                                (cx + 0.5 * dx, cy + 0.5 * dy),
-                            ],
-                            colour_map(val / vmax).filled(),
-                        )
-                    })
-                })
-            }))
-            .ok()?;
-        // colour bar
-        let mut cb = ChartBuilder::on(&bar)
-            .margin_top(34)
-            .margin_bottom(38)
-            .margin_right(30)
-            .y_label_area_size(0)
-            .right_y_label_area_size(34)
-            .build_cartesian_2d(0.0..1.0, 0.0..vmax)
-            .ok()?;
-        cb.configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .label_style(("sans-serif", 11))
-            .draw()
-            .ok()?;
-        let steps = 64;
-        cb.draw_series((0..steps).map(|k| {
-            let (a, b) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
-            Rectangle::new(
-                [(0.0, a * vmax), (1.0, b * vmax)],
-                colour_map(0.5 * (a + b)).filled(),
-            )
-        }))
-        .ok()?;
-        root.present().ok()?;
-    }
-    Some(svg)
 }

@@ -208,7 +208,7 @@ impl<'a> UnsteadyFlow<'a> {
                 shift_pressure_to_zero_mean(&state.assembler, &mut state.x);
             }
             state.t = t_new;
-            state.previous = (state.extrapolate && single).then(|| (old, ki));
+            state.previous = (state.extrapolate && single).then_some((old, ki));
             state.newton_iterations += rep.iterations;
             state.assemble_s += rep.assemble_s;
             state.factor_s += rep.factor_s;

@@ -67,7 +67,10 @@ pub fn sample_speed(
     grid: ([f64; 2], [f64; 2], usize, usize),
 ) -> Vec<f64> {
     let (xr, yr, nx, ny) = grid;
-    let (dx, dy) = ((xr[1] - xr[0]) / (nx - 1) as f64, (yr[1] - yr[0]) / (ny - 1) as f64);
+    let (dx, dy) = (
+        (xr[1] - xr[0]) / (nx - 1) as f64,
+        (yr[1] - yr[0]) / (ny - 1) as f64,
+    );
     let mut out = vec![f64::NAN; nx * ny];
     let (u1, u2) = (dofs.fields[0].offset, dofs.fields[1].offset);
     for c in 0..mesh.n_cells() {

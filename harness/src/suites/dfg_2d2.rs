@@ -461,7 +461,10 @@ pub fn run(
             "force_s"
         ]),
     );
-    m.insert("intervals".into(), json!({"cd_max": icd, "cl_max": icl, "strouhal": ist}));
+    m.insert(
+        "intervals".into(),
+        json!({"cd_max": icd, "cl_max": icl, "strouhal": ist}),
+    );
     if let Some((level, s)) = finest_series {
         m.insert(
             "series".into(),
