@@ -2,9 +2,22 @@
 //! for the DFG benchmark), and the DFG drag/lift coefficients (Schäfer & Turek 1996).
 //!
 //! With v the discrete function that is e_x (e_y) at the Q2 nodes of the part and zero at
-//! all others, F = −R(u_h, p_h; v): the momentum residual with the boundary rows kept. For an
-//! unsteady step the residual of the θ-step kernel (with its mass term and the old state)
-//! gives the force at the new time level.
+//! all others, F = −R(u_h, p_h; v): the momentum residual with the boundary rows kept.
+//!
+//! Unsteady flow. The θ-step (thesis §2.7) from tⁿ to tⁿ⁺¹ = tⁿ + k solves
+//!
+//! ```text
+//!   ρ/k M(uⁿ⁺¹ − uⁿ) + θ F(uⁿ⁺¹) + (1 − θ) F(uⁿ) − Bᵀ pⁿ⁺¹ = 0
+//! ```
+//!
+//! with the pressure fully implicit. Its residual tested with v is the force *at the time
+//! the step is consistent at*: with θ = ½ (Crank–Nicolson) every term approximates its value
+//! at t^{n+½} to O(k²): (uⁿ⁺¹ − uⁿ)/k ≈ ∂ₜu, ½(F(uⁿ⁺¹) + F(uⁿ)) ≈ F(u), and therefore pⁿ⁺¹
+//! itself approximates p(t^{n+½}), not p(tⁿ⁺¹). Combining pⁿ⁺¹ with the steady operator at
+//! uⁿ⁺¹ alone ("the force at the new time") would mix the two time levels and be only first
+//! order in k. So the force of a θ-step is `volume_force` with the step's own kernel and old
+//! state, attributed to tⁿ + θk (second order for θ = ½, first order otherwise). The DFG
+//! 2D-2 suite does this; its maxima and period do not depend on the half-step shift.
 
 use crate::assembly::{Assembler, CellKernel};
 use crate::mesh::QuadMesh;
