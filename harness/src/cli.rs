@@ -89,7 +89,7 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
             let reuse = match args.jacobian_reuse {
                 Some(r) if r > 0.0 => Some(r),
                 Some(_) => None,
-                None => Some(0.3),
+                None => Some(0.5),
             };
             let dt = args.dt.unwrap_or(crate::suites::dfg_2d2::DEFAULT_DT);
             crate::suites::dfg_2d2::run(levels, dt, &args.solver, reuse, args.verbose)?

@@ -88,7 +88,7 @@ impl ShedConfig {
             t_max: 20.0,
             periodic_tol: 1e-3,
             solver: "faer+sc".into(),
-            reuse: Some(0.3),
+            reuse: Some(0.5),
             verbose: false,
         }
     }
