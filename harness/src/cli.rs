@@ -241,7 +241,11 @@ pub fn report(opts: &ReportArgs) -> CliResult {
         ),
         ("shear-sweeps", Levels { first: 4, last: 4 }),
     ];
-    for (suite, levels) in runs {
+    if let Some(dir) = &opts.from {
+        // re-render stored results (e.g. to merge heavy runs done since) without running
+        results = crate::compare::load_results(dir)?;
+    }
+    for (suite, levels) in runs.into_iter().filter(|_| opts.from.is_none()) {
         eprintln!(
             "running {suite} on levels {}..{}",
             levels.first, levels.last
@@ -338,6 +342,10 @@ pub struct ReportArgs {
     /// longest); any other suite is added as its own section.
     #[arg(long = "with")]
     pub with: Vec<PathBuf>,
+    /// Run nothing: re-render the report from the results stored in this directory (or
+    /// JSON file), merged with `--with`.
+    #[arg(long)]
+    pub from: Option<PathBuf>,
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
     /// Linear solver of the MMS suites.
