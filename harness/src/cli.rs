@@ -39,7 +39,8 @@ pub struct VerifyArgs {
     /// Timing repeats per level (median and spread are reported).
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
-    /// Linear solver: faer, faer-metis or umfpack (with the feature), `+sc` for static
+    /// Linear solver: faer (METIS ordering), faer-colamd, faer-metis, umfpack (with the
+    /// feature), `+sc` for static
     /// condensation.
     #[arg(long, default_value = "faer+sc")]
     pub solver: String,
@@ -84,8 +85,13 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
         }
         "dfg-2d1" => {
             let levels = args.levels.unwrap_or(Levels { first: 1, last: 3 });
-            let reuse = args.jacobian_reuse.filter(|r| *r > 0.0);
-            crate::suites::dfg::run(levels, &args.solver, reuse, args.verbose)?
+            let cfg = crate::suites::dfg::Dfg1Config {
+                solver: args.solver.clone(),
+                reuse: args.jacobian_reuse.filter(|r| *r > 0.0),
+                quadrature: args.quadrature,
+                verbose: args.verbose,
+            };
+            crate::suites::dfg::run(levels, &cfg)?
         }
         "dfg-2d2" => {
             let levels = args.levels.unwrap_or(Levels { first: 2, last: 2 });
@@ -220,9 +226,12 @@ pub fn report(opts: &ReportArgs) -> CliResult {
                 last: opts.max_level.min(4),
             },
         ),
+        // one shedding run of about a minute; the finer levels are `verify dfg-2d2`
+        ("dfg-2d2", Levels { first: 2, last: 2 }),
         // the elastic particle (issue #4): Jacobian check on a small mesh, the area table
         // against thesis Table 4.1, and the sweeps at maximum stretch
         ("jacobian-check", Levels { first: 2, last: 2 }),
+        ("levelset-area", Levels { first: 3, last: 6 }),
         (
             "area-table",
             Levels {
@@ -232,7 +241,11 @@ pub fn report(opts: &ReportArgs) -> CliResult {
         ),
         ("shear-sweeps", Levels { first: 4, last: 4 }),
     ];
-    for (suite, levels) in runs {
+    if let Some(dir) = &opts.from {
+        // re-render stored results (e.g. to merge heavy runs done since) without running
+        results = crate::compare::load_results(dir)?;
+    }
+    for (suite, levels) in runs.into_iter().filter(|_| opts.from.is_none()) {
         eprintln!(
             "running {suite} on levels {}..{}",
             levels.first, levels.last
@@ -257,6 +270,25 @@ pub fn report(opts: &ReportArgs) -> CliResult {
             }
         } else {
             results.push(r);
+        }
+    }
+    for path in &opts.with {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("--with {}: cannot read: {e}", path.display()))?;
+        let other = SuiteResult::from_json(&text)
+            .map_err(|e| format!("--with {}: not a suite result: {e}", path.display()))?;
+        match results.iter_mut().find(|r| r.suite == other.suite) {
+            Some(r) if r.suite == "area-table" => crate::suites::area_table::merge(r, &other),
+            Some(_) => {
+                return Err(format!(
+                    "--with {}: suite `{}` was run by this report already; only area-table \
+                     results are merged",
+                    path.display(),
+                    other.suite
+                )
+                .into())
+            }
+            None => results.push(other),
         }
     }
     let mut info = crate::report::RunInfo::collect()
@@ -305,6 +337,15 @@ pub struct ReportArgs {
     /// takes the longest part of the report).
     #[arg(long, default_value_t = 6)]
     pub area_max_level: usize,
+    /// Suite results run separately (`eulerfsi verify … --json FILE`) to include: an
+    /// `area-table` result is merged into this run's area table (e.g. level 6, which takes
+    /// longest); any other suite is added as its own section.
+    #[arg(long = "with")]
+    pub with: Vec<PathBuf>,
+    /// Run nothing: re-render the report from the results stored in this directory (or
+    /// JSON file), merged with `--with`.
+    #[arg(long)]
+    pub from: Option<PathBuf>,
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
     /// Linear solver of the MMS suites.
