@@ -68,8 +68,9 @@ pub enum StepControlError {
         t: f64,
         dt: f64,
         attempts: usize,
+        // boxed: FlowError is large, and the Ok path should not pay for it
         #[source]
-        source: FlowError,
+        source: Box<FlowError>,
     },
 }
 
@@ -181,7 +182,7 @@ impl StepControl {
                             t: state.t,
                             dt: k,
                             attempts: retries + 1,
-                            source: e,
+                            source: Box::new(e),
                         });
                     }
                     k = smaller;

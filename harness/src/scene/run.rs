@@ -500,7 +500,7 @@ impl OutputSchedule {
                 }
                 due
             }
-            _ => steps % self.every == 0,
+            _ => steps.is_multiple_of(self.every),
         }
     }
 }
