@@ -356,7 +356,7 @@ fn column(s: &eulerfsi_harness::scene::run::RunSummary, c: &str) -> f64 {
 fn the_dfg_2d1_scene_gives_the_suites_values() {
     let scene = resolve("dfg-2d1", &["level=1".into()]).unwrap();
     let s = run_quiet(&scene, "dfg");
-    let v = eulerfsi_harness::suites::dfg::solve_level(1, "faer+sc", false).unwrap();
+    let v = eulerfsi_harness::suites::dfg::solve_level(1, &Default::default()).unwrap();
     for (c, reference) in [("cd", v.cd), ("cl", v.cl), ("dp", v.dp)] {
         let ours = column(&s, c);
         assert!(
