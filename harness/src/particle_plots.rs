@@ -33,6 +33,9 @@ const PALETTE: [RGBColor; 8] = [
 /// (label, points) of one curve.
 type Curve = (String, Vec<(f64, f64)>);
 
+/// (label, polylines) of one group of interface curves drawn in one colour.
+type CurveGroup = (String, Vec<Vec<(f64, f64)>>);
+
 /// Column `col` of every series in `meta.series` against its time column.
 fn series_curves(result: &SuiteResult, col: usize) -> Vec<Curve> {
     let Some(Value::Object(series)) = result.meta.get("series") else {
@@ -117,10 +120,10 @@ fn line_chart(
         y0 = y0.min(r);
         y1 = y1.max(r);
     }
-    if !(x0 < x1) {
+    if x0.partial_cmp(&x1) != Some(std::cmp::Ordering::Less) {
         (x0, x1) = (0.0, 1.0);
     }
-    if !(y0 < y1) {
+    if y0.partial_cmp(&y1) != Some(std::cmp::Ordering::Less) {
         let c = if y0.is_finite() { y0 } else { 0.0 };
         (y0, y1) = (c - 1.0, c + 1.0);
     }
@@ -186,10 +189,7 @@ fn line_chart(
 }
 
 /// Interface curves on [−1, 1]² with equal axes; one colour per labelled group.
-fn interface_chart(
-    title: &str,
-    groups: &[(String, Vec<Vec<(f64, f64)>>)],
-) -> Result<String, String> {
+fn interface_chart(title: &str, groups: &[CurveGroup]) -> Result<String, String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SQUARE).into_drawing_area();
@@ -291,7 +291,7 @@ pub fn write_particle_plots(
             )?;
             let keys = interface_keys(result);
             for key in &keys {
-                let groups: Vec<(String, Vec<Vec<(f64, f64)>>)> = ["0.0", "2.0", "12.0"]
+                let groups: Vec<CurveGroup> = ["0.0", "2.0", "12.0"]
                     .iter()
                     .map(|t| (format!("t = {t}"), interface(result, key, t)))
                     .filter(|(_, l)| !l.is_empty())
@@ -309,7 +309,7 @@ pub fn write_particle_plots(
                 keys.iter().filter_map(|k| k.split("-L").next()).collect();
             formulations.dedup();
             for f in formulations {
-                let groups: Vec<(String, Vec<Vec<(f64, f64)>>)> = keys
+                let groups: Vec<CurveGroup> = keys
                     .iter()
                     .filter(|k| k.starts_with(&format!("{f}-L")))
                     .map(|k| (k.clone(), interface(result, k, "2.0")))
@@ -327,7 +327,7 @@ pub fn write_particle_plots(
         "shear-sweeps" => {
             let keys = interface_keys(result);
             for param in ["nu", "G"] {
-                let groups: Vec<(String, Vec<Vec<(f64, f64)>>)> = keys
+                let groups: Vec<CurveGroup> = keys
                     .iter()
                     .filter(|k| k.starts_with(&format!("{param}=")))
                     .map(|k| (k.clone(), interface(result, k, "2.0")))
