@@ -13,22 +13,11 @@ use std::path::Path;
 use plotters::prelude::*;
 use serde_json::Value;
 
-use crate::plots::PlotFile;
+use crate::plots::{PlotFile, PALETTE};
 use crate::results::SuiteResult;
 
 const SIZE: (u32, u32) = (640, 480);
 const SQUARE: (u32, u32) = (560, 560);
-
-const PALETTE: [RGBColor; 8] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-];
 
 /// (label, points) of one curve.
 type Curve = (String, Vec<(f64, f64)>);

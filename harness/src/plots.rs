@@ -23,7 +23,7 @@ use crate::results::{num, Row, SuiteResult};
 pub const SIZE: (u32, u32) = (640, 480);
 
 /// Colours (the matplotlib "tab10" set): distinct, and readable when printed.
-const PALETTE: [RGBColor; 10] = [
+pub(crate) const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),

@@ -14,7 +14,7 @@
 use crate::assembly::Assembler;
 use crate::dofmap::{DofMap, FieldKind};
 use crate::elastic::{solid_heaviside, FluidSolid, Formulation, PHI0};
-use crate::flow::{shift_pressure_to_zero_mean, velocity_constraints, ConstrainedDof, FlowError};
+use crate::flow::{velocity_constraints, ConstrainedDof, FlowError};
 use crate::level_set::{
     reinitialise, signed_distance_to_disks, Disk, LevelSetError, LevelSetTransport,
     Reinitialisation, Stabilisation, TransportKernel, TransportOptions, Velocity, PHI,
@@ -23,10 +23,10 @@ use crate::linsolve::faer_lu::FaerLu;
 use crate::linsolve::LinearSolver;
 use crate::mesh::QuadMesh;
 use crate::navier_stokes::{NavierStokes, ViscousForm};
-use crate::newton::{self, JacobianCache, NewtonReport, NewtonSettings};
+use crate::newton::{JacobianCache, NewtonReport, NewtonSettings};
 use crate::quadrature::QuadratureRule;
 use crate::time_scheme::TimeScheme;
-use crate::unsteady::{StepSystem, UnsteadyBc};
+use crate::unsteady::{solve_substep, SubStep, UnsteadyBc};
 
 /// Why a fluid–elastic step failed.
 #[derive(Debug, thiserror::Error)]
@@ -320,25 +320,19 @@ impl<'a> FluidSolidFlow<'a> {
             let old = state.x.clone();
             let kernel = self.kernel(ki, theta);
             self.apply_dirichlet(state, t_new);
-            let mut system = StepSystem {
-                asm: &state.assembler,
-                kernel: &kernel,
-                old: &old,
-            };
-            if state.operator != Some((ki, theta)) {
-                state.jacobian.invalidate();
-                state.operator = Some((ki, theta));
-            }
-            let rep = newton::solve_with_cache(
-                &mut system,
+            let rep = solve_substep(
+                SubStep {
+                    asm: &state.assembler,
+                    kernel: &kernel,
+                    old: &old,
+                    operator: (ki, theta),
+                    pinned_pressure: state.pinned_pressure,
+                },
                 &mut state.x,
                 solver,
                 &self.newton,
-                &mut state.jacobian,
+                (&mut state.jacobian, &mut state.operator),
             )?;
-            if state.pinned_pressure {
-                shift_pressure_to_zero_mean(&state.assembler, &mut state.x);
-            }
             state.factorisations += rep.factorisations;
             let started = std::time::Instant::now();
             if let Some((phi_dofs, transport)) = state.passive.as_mut() {

@@ -71,12 +71,49 @@ impl UnsteadyState {
     }
 }
 
-/// One θ sub-step as a nonlinear system: the kernel reads the state before the step from
-/// `old` (shared with the fluid–elastic model, [`crate::fluid_solid`]).
-pub(crate) struct StepSystem<'a> {
+/// A θ sub-step to solve: the assembler and kernel, the state before it, its (kᵢ, θᵢ), and
+/// whether one pressure dof is pinned (all-Dirichlet flow).
+pub(crate) struct SubStep<'a> {
     pub(crate) asm: &'a Assembler,
     pub(crate) kernel: &'a dyn CellKernel,
     pub(crate) old: &'a [f64],
+    pub(crate) operator: (f64, f64),
+    pub(crate) pinned_pressure: bool,
+}
+
+/// Newton on one θ sub-step, shared by the flow and the fluid–elastic model: the caller's
+/// factorisation (`cache`) is kept while the operator (kᵢ, θᵢ) stays the one it was made
+/// for (thesis §2.8: the Jacobian is renewed when the convergence asks for it), and the
+/// pressure is shifted to zero mean when it was pinned.
+pub(crate) fn solve_substep(
+    step: SubStep,
+    x: &mut [f64],
+    solver: &mut dyn LinearSolver,
+    settings: &NewtonSettings,
+    (cache, operator): (&mut JacobianCache, &mut Option<(f64, f64)>),
+) -> Result<NewtonReport, newton::NewtonError> {
+    let mut system = StepSystem {
+        asm: step.asm,
+        kernel: step.kernel,
+        old: step.old,
+    };
+    if *operator != Some(step.operator) {
+        cache.invalidate();
+        *operator = Some(step.operator);
+    }
+    let rep = newton::solve_with_cache(&mut system, x, solver, settings, cache)?;
+    if step.pinned_pressure {
+        shift_pressure_to_zero_mean(step.asm, x);
+    }
+    Ok(rep)
+}
+
+/// One θ sub-step as a nonlinear system: the kernel reads the state before the step from
+/// `old` (shared with the fluid–elastic model, [`crate::fluid_solid`]).
+struct StepSystem<'a> {
+    asm: &'a Assembler,
+    kernel: &'a dyn CellKernel,
+    old: &'a [f64],
 }
 
 impl NonlinearSystem for StepSystem<'_> {
@@ -190,25 +227,19 @@ impl<'a> UnsteadyFlow<'a> {
                 )
             };
             self.apply_dirichlet(state, t_new);
-            let mut system = StepSystem {
-                asm: &state.assembler,
-                kernel: &kernel,
-                old: &old,
-            };
-            if state.operator != Some((ki, theta)) {
-                state.jacobian.invalidate();
-                state.operator = Some((ki, theta));
-            }
-            let rep = newton::solve_with_cache(
-                &mut system,
+            let rep = solve_substep(
+                SubStep {
+                    asm: &state.assembler,
+                    kernel: &kernel,
+                    old: &old,
+                    operator: (ki, theta),
+                    pinned_pressure: state.pinned_pressure,
+                },
                 &mut state.x,
                 solver,
                 &self.newton,
-                &mut state.jacobian,
+                (&mut state.jacobian, &mut state.operator),
             )?;
-            if state.pinned_pressure {
-                shift_pressure_to_zero_mean(&state.assembler, &mut state.x);
-            }
             state.t = t_new;
             state.previous = (state.extrapolate && single).then_some((old, ki));
             state.newton_iterations += rep.iterations;
