@@ -138,10 +138,10 @@ pub fn run(levels: Levels, verbose: bool) -> Result<SuiteResult, HarnessError> {
     }
     let m = &mut result.meta;
     m.insert("key_columns".into(), json!(["level"]));
-    m.insert(
-        "error_columns".into(),
-        json!(["rel_diff", "faer_residual", "umfpack_residual"]),
-    );
+    // The difference of the two solutions and the residuals are round-off: another
+    // ordering (faer's default became METIS) changes them by factors of a few. They are
+    // judged against `max_rel_diff_ceiling`, not against the baseline.
+    m.insert("error_columns".into(), json!([]));
     m.insert(
         "time_columns".into(),
         json!([
