@@ -291,3 +291,34 @@ impl Assembler {
         CscMatrix::zeros(self.pattern.clone())
     }
 }
+
+/// The largest difference between a kernel's analytic local Jacobian at `x` and the central
+/// finite differences of its residual (thesis eq. (2.8.4), step `eps`), relative to the
+/// largest Jacobian entry; with the residual at `x`. For the kernels' own tests.
+#[cfg(test)]
+pub(crate) fn relative_fd_mismatch(
+    kernel: &dyn CellKernel,
+    ctx: &CellContext,
+    x: &[f64],
+    eps: f64,
+) -> (f64, Vec<f64>) {
+    let n = kernel.local_len();
+    let mut r = vec![0.0; n];
+    let mut jac = vec![0.0; n * n];
+    kernel.evaluate(ctx, x, &mut r, Some(&mut jac));
+    let scale = jac.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut worst: f64 = 0.0;
+    for j in 0..n {
+        let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+        xp[j] += eps;
+        xm[j] -= eps;
+        let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
+        kernel.evaluate(ctx, &xp, &mut rp, None);
+        kernel.evaluate(ctx, &xm, &mut rm, None);
+        for i in 0..n {
+            let fd = (rp[i] - rm[i]) / (2.0 * eps);
+            worst = worst.max((fd - jac[i * n + j]).abs());
+        }
+    }
+    (worst / scale, r)
+}

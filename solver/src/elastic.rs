@@ -446,28 +446,10 @@ mod tests {
                 centre: geo.centres[c],
                 old: &old,
             };
-            let mut r = vec![0.0; n];
-            let mut jac = vec![0.0; n * n];
-            kernel.evaluate(&ctx, &x, &mut r, Some(&mut jac));
-            let eps = 1e-6;
-            let scale = jac.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let mut max_err: f64 = 0.0;
-            for j in 0..n {
-                let (mut xp, mut xm) = (x.clone(), x.clone());
-                xp[j] += eps;
-                xm[j] -= eps;
-                let (mut rp, mut rm) = (vec![0.0; n], vec![0.0; n]);
-                kernel.evaluate(&ctx, &xp, &mut rp, None);
-                kernel.evaluate(&ctx, &xm, &mut rm, None);
-                for i in 0..n {
-                    let fd = (rp[i] - rm[i]) / (2.0 * eps);
-                    max_err = max_err.max((fd - jac[i * n + j]).abs());
-                }
-            }
+            let (mismatch, _) = crate::assembly::relative_fd_mismatch(&kernel, &ctx, &x, 1e-6);
             assert!(
-                max_err / scale < 1e-8,
-                "{formulation:?}: relative FD mismatch {}",
-                max_err / scale
+                mismatch < 1e-8,
+                "{formulation:?}: relative FD mismatch {mismatch}"
             );
         }
     }

@@ -873,25 +873,8 @@ mod tests {
             let x: Vec<f64> = (0..nl)
                 .map(|i| ((i * 7 % 11) as f64 - 5.0) * 0.13)
                 .collect();
-            let mut r = vec![0.0; nl];
-            let mut jac = vec![0.0; nl * nl];
-            kernel.evaluate(&ctx, &x, &mut r, Some(&mut jac));
-            let scale = jac.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let eps = 1e-6;
-            let mut worst: f64 = 0.0;
-            for j in 0..nl {
-                let (mut xp, mut xm) = (x.clone(), x.clone());
-                xp[j] += eps;
-                xm[j] -= eps;
-                let (mut rp, mut rm) = (vec![0.0; nl], vec![0.0; nl]);
-                kernel.evaluate(&ctx, &xp, &mut rp, None);
-                kernel.evaluate(&ctx, &xm, &mut rm, None);
-                for i in 0..nl {
-                    let fd = (rp[i] - rm[i]) / (2.0 * eps);
-                    worst = worst.max((fd - jac[i * nl + j]).abs());
-                }
-            }
-            assert!(worst / scale < 1e-8, "{stab:?}: {}", worst / scale);
+            let (mismatch, r) = crate::assembly::relative_fd_mismatch(&kernel, &ctx, &x, 1e-6);
+            assert!(mismatch < 1e-8, "{stab:?}: {mismatch}");
             // only the φ rows are written
             for i in (0..nl).filter(|i| !(phi_local..phi_local + 9).contains(i)) {
                 assert_eq!(r[i], 0.0);

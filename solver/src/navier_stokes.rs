@@ -274,28 +274,10 @@ mod tests {
                 let x: Vec<f64> = (0..NS_LOCAL)
                     .map(|i| ((i * 7 % 11) as f64 - 5.0) * 0.13)
                     .collect();
-                let mut r = vec![0.0; NS_LOCAL];
-                let mut jac = vec![0.0; NS_LOCAL * NS_LOCAL];
-                k.evaluate(&ctx, &x, &mut r, Some(&mut jac));
-                let eps = 1e-6;
-                let mut max_err: f64 = 0.0;
-                let scale = jac.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                for j in 0..NS_LOCAL {
-                    let (mut xp, mut xm) = (x.clone(), x.clone());
-                    xp[j] += eps;
-                    xm[j] -= eps;
-                    let (mut rp, mut rm) = (vec![0.0; NS_LOCAL], vec![0.0; NS_LOCAL]);
-                    k.evaluate(&ctx, &xp, &mut rp, None);
-                    k.evaluate(&ctx, &xm, &mut rm, None);
-                    for i in 0..NS_LOCAL {
-                        let fd = (rp[i] - rm[i]) / (2.0 * eps);
-                        max_err = max_err.max((fd - jac[i * NS_LOCAL + j]).abs());
-                    }
-                }
+                let (mismatch, _) = crate::assembly::relative_fd_mismatch(&k, &ctx, &x, 1e-6);
                 assert!(
-                    max_err / scale < 1e-8,
-                    "{viscous:?} θ={theta}: relative FD mismatch {}",
-                    max_err / scale
+                    mismatch < 1e-8,
+                    "{viscous:?} θ={theta}: relative FD mismatch {mismatch}"
                 );
             }
         }
