@@ -71,6 +71,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use eulerfsi::elastic::Formulation;
 use eulerfsi::level_set::{Disk, Reinitialisation, Stabilisation};
 use eulerfsi::mesh::QuadMesh;
 use eulerfsi::navier_stokes::ViscousForm;
@@ -248,6 +249,36 @@ pub enum FormulationName {
     Thesis,
     ThesisSharp,
     Blended,
+}
+
+impl FormulationName {
+    /// By the name used in scene files and on the command line.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "thesis" => Some(Self::Thesis),
+            "thesis-sharp" => Some(Self::ThesisSharp),
+            "blended" => Some(Self::Blended),
+            _ => None,
+        }
+    }
+
+    /// The solver's formulation and the width of the initial B transition, for the
+    /// smoothing width `epsilon` (blended H_ε), the initial-B width `initial_b_width` of
+    /// `thesis` (0 for `thesis-sharp`: the thesis' nodal jump) and the step `dt` (B relaxes
+    /// to I in the fluid within about one step, module doc of `eulerfsi::elastic`).
+    pub fn setup(self, epsilon: f64, initial_b_width: f64, dt: f64) -> (Formulation, f64) {
+        match self {
+            Self::Thesis => (Formulation::Thesis, initial_b_width),
+            Self::ThesisSharp => (Formulation::Thesis, 0.0),
+            Self::Blended => (
+                Formulation::Blended {
+                    epsilon,
+                    relax_time: dt,
+                },
+                initial_b_width,
+            ),
+        }
+    }
 }
 
 fn one() -> f64 {

@@ -222,8 +222,9 @@ pub fn run(cfg: &AreaTableConfig) -> Result<SuiteResult, HarnessError> {
             .cloned()
     };
     let mut result = SuiteResult::new("area-table");
-    let total_steps: usize =
-        cfg.levels.iter().count() * cfg.formulations.len() * (cfg.t_end / 0.1).round() as usize;
+    let total_steps: usize = cfg.levels.iter().count()
+        * cfg.formulations.len()
+        * (cfg.t_end / CylinderShearConfig::default().dt).round() as usize;
     let pb = super::progress(total_steps, "area-table");
     let mut series = serde_json::Map::new();
     let mut interfaces = serde_json::Map::new();

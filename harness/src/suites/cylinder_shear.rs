@@ -17,6 +17,7 @@ use eulerfsi::time_scheme::TimeScheme;
 use eulerfsi::unsteady::UnsteadyBc;
 
 use super::HarnessError;
+use crate::scene::FormulationName;
 
 /// The scene's parameters (defaults: SPEC §4).
 #[derive(Debug, Clone)]
@@ -80,6 +81,8 @@ pub struct CylinderShear {
     /// h = 2/2^L, the cell size.
     pub h: f64,
     pub formulation: Formulation,
+    /// Width of the initial B transition (0 for `thesis-sharp`).
+    initial_b_width: f64,
     top: WallVelocity,
     bottom: WallVelocity,
 }
@@ -88,25 +91,14 @@ impl CylinderShear {
     pub fn new(cfg: &CylinderShearConfig) -> Result<Self, HarnessError> {
         let mesh = QuadMesh::square_pm1(cfg.level);
         let h = 2.0 / (1usize << cfg.level) as f64;
-        let mut initial_b_cells = cfg.initial_b_cells;
-        let formulation = match cfg.formulation.as_str() {
-            "thesis" => Formulation::Thesis,
-            "thesis-sharp" => {
-                initial_b_cells = 0.0;
-                Formulation::Thesis
-            }
-            "blended" => Formulation::Blended {
-                epsilon: cfg.epsilon_cells * h,
-                // B relaxes to I in the fluid within about one step (module doc of
-                // eulerfsi::elastic).
-                relax_time: cfg.dt,
-            },
-            other => {
-                return Err(HarnessError::Other(format!(
-                    "unknown formulation `{other}`; expected thesis, thesis-sharp or blended"
-                )))
-            }
-        };
+        let name = FormulationName::from_name(&cfg.formulation).ok_or_else(|| {
+            HarnessError::Other(format!(
+                "unknown formulation `{}`; expected thesis, thesis-sharp or blended",
+                cfg.formulation
+            ))
+        })?;
+        let (formulation, initial_b_width) =
+            name.setup(cfg.epsilon_cells * h, cfg.initial_b_cells * h, cfg.dt);
         let (until, speed) = (cfg.shear_until, cfg.wall_speed);
         // a small tolerance so that the step ending at t = 2 still sees the moving walls
         let wall = move |sign: f64| -> WallVelocity {
@@ -118,10 +110,9 @@ impl CylinderShear {
                 }
             })
         };
-        let mut cfg = cfg.clone();
-        cfg.initial_b_cells = initial_b_cells;
         Ok(Self {
-            cfg,
+            cfg: cfg.clone(),
+            initial_b_width,
             mesh,
             h,
             formulation,
@@ -164,7 +155,7 @@ impl CylinderShear {
             },
             stabilisation: self.cfg.stabilisation,
             reinitialisation: self.cfg.reinitialisation,
-            initial_b_width: self.cfg.initial_b_cells * self.h,
+            initial_b_width: self.initial_b_width,
         }
     }
 

@@ -35,20 +35,14 @@ pub const STEPS: usize = 96;
 /// Thesis Table 4.1, A(t = 0) per level (SPEC §4).
 const THESIS_AREA_T0: [(usize, f64); 4] = [(3, 0.7222), (4, 0.7700), (5, 0.7815), (6, 0.7841)];
 
-/// The full model's fields (thesis Table 4.1 counts).
+/// The full model's fields (thesis Table 4.1 counts): the blended formulation's, which
+/// carry φ in the system.
 fn full_model(mesh: &QuadMesh) -> DofMap {
-    DofMap::new(
-        mesh,
-        &[
-            ("u1", FieldKind::Q2),
-            ("u2", FieldKind::Q2),
-            ("p", FieldKind::P1Disc),
-            ("B11", FieldKind::Q2),
-            ("B12", FieldKind::Q2),
-            ("B22", FieldKind::Q2),
-            ("phi", FieldKind::Q2),
-        ],
-    )
+    let blended = eulerfsi::elastic::Formulation::Blended {
+        epsilon: 0.0,
+        relax_time: 1.0,
+    };
+    DofMap::new(mesh, &eulerfsi::fluid_solid::fluid_solid_fields(blended))
 }
 
 /// The methods of the rotation columns: (column label, stabilisation, reinitialisation).

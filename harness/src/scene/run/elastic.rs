@@ -15,7 +15,6 @@
 
 use std::time::Instant;
 
-use eulerfsi::elastic::Formulation;
 use eulerfsi::fluid_solid::{FluidSolidFlow, FluidSolidState};
 use eulerfsi::mesh::QuadMesh;
 
@@ -23,7 +22,7 @@ use super::{
     boundary_data, close_series, io_error, newton_settings, progress_bar, unsteady_bcs,
     OutputSchedule, Outputs, RunError, RunOptions, RunSummary, TimeSeries,
 };
-use crate::scene::{Diagnostic, ElasticModel, FormulationName, Scene};
+use crate::scene::{Diagnostic, ElasticModel, Scene};
 use crate::suites::area_table::shape_sample;
 use crate::suites::{make_solver, HarnessError};
 
@@ -80,18 +79,7 @@ pub(super) fn run(
     let physics = &scene.file.physics;
     let h = mesh_size(&mesh);
     let epsilon = model.epsilon_cells * h;
-    let (formulation, initial_b_width) = match model.formulation {
-        FormulationName::Thesis => (Formulation::Thesis, epsilon),
-        FormulationName::ThesisSharp => (Formulation::Thesis, 0.0),
-        FormulationName::Blended => (
-            Formulation::Blended {
-                epsilon,
-                // B relaxes to I in the fluid within about one step (eulerfsi::elastic)
-                relax_time: ts.dt,
-            },
-            epsilon,
-        ),
-    };
+    let (formulation, initial_b_width) = model.formulation.setup(epsilon, epsilon, ts.dt);
     let data = boundary_data(scene);
     let flow = FluidSolidFlow {
         rho: 1.0,
