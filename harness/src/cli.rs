@@ -61,6 +61,11 @@ pub struct VerifyArgs {
     /// dfg-2d2); 0 = exact Newton. Default: the suite's own.
     #[arg(long)]
     pub jacobian_reuse: Option<f64>,
+    /// Coarse mesh of the DFG suites, `key=value,…` from per-side, layers, grading,
+    /// left-cols, rows-below, rows-above, growth, max-dx (keys not given keep the default,
+    /// `eulerfsi::geometries::DfgChannelMesh`).
+    #[arg(long)]
+    pub dfg_mesh: Option<eulerfsi::geometries::DfgChannelMesh>,
 }
 
 /// Runs one suite by name with its defaults where `levels` is None.
@@ -87,9 +92,14 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
             let levels = args.levels.unwrap_or(Levels { first: 1, last: 3 });
             let cfg = crate::suites::dfg::Dfg1Config {
                 solver: args.solver.clone(),
-                reuse: args.jacobian_reuse.filter(|r| *r > 0.0),
+                reuse: match args.jacobian_reuse {
+                    Some(r) if r > 0.0 => Some(r),
+                    Some(_) => None,
+                    None => crate::suites::dfg::Dfg1Config::default().reuse,
+                },
                 quadrature: args.quadrature,
                 verbose: args.verbose,
+                mesh: args.dfg_mesh.clone().unwrap_or_default(),
             };
             crate::suites::dfg::run(levels, &cfg)?
         }
@@ -101,7 +111,8 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
                 None => Some(0.5),
             };
             let dt = args.dt.unwrap_or(crate::suites::dfg_2d2::DEFAULT_DT);
-            crate::suites::dfg_2d2::run(levels, dt, &args.solver, reuse, args.verbose)?
+            let mesh = args.dfg_mesh.clone().unwrap_or_default();
+            crate::suites::dfg_2d2::run(levels, dt, &mesh, &args.solver, reuse, args.verbose)?
         }
         "area-table" => {
             let cfg = crate::suites::area_table::AreaTableConfig {
@@ -261,6 +272,7 @@ pub fn report(opts: &ReportArgs) -> CliResult {
             formulation: Vec::new(),
             dt: None,
             jacobian_reuse: None,
+            dfg_mesh: None,
         })?;
         if suite == "mms-stokes" {
             let speed = crate::suites::speed_against_ngsolve(&r)?;

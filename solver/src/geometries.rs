@@ -7,94 +7,269 @@ use crate::mesh::{BoundaryPart, Curve, MeshError, QuadMesh};
 /// with a circular hole of radius 0.05 centred at (0.2, 0.2). Boundary parts "inflow"
 /// (x = 0), "outflow" (x = 2.2), "wall" (y = 0 and y = 0.41), "cylinder" (exact circle).
 ///
-/// Layout: eight cells in a ring between the circle and the square [0.1, 0.3]², whose sides
-/// are split at their midpoints; a tensor grid around it, graded downstream (x-lines up to
-/// spacing 0.25, y-lines 0, 0.1, 0.2, 0.3, 0.41). 56 coarse cells.
+/// The coarse mesh is [`DfgChannelMesh::default`]: 16 cells around the cylinder in two
+/// radial layers, 160 coarse cells.
 pub fn dfg_channel() -> Result<QuadMesh, MeshError> {
-    let (cx, cy, r) = (0.2, 0.2, 0.05);
-    let xs = [
-        0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2, 1.45, 1.7, 1.95, 2.2,
-    ];
-    let ys = [0.0, 0.1, 0.2, 0.3, 0.41];
-    let (nx, ny) = (xs.len(), ys.len());
-    let mut vertices = Vec::new();
-    for y in ys {
-        for x in xs {
-            vertices.push([x, y]);
+    DfgChannelMesh::default().build()
+}
+
+/// A family of coarse meshes of the DFG channel: an O-grid of `4 · per_side` cells around
+/// the cylinder in `layers` radial layers, inside the box [0.1, 0.3]², and a tensor grid
+/// around the box whose lines continue the box's side nodes.
+///
+/// The box's side nodes sit at equal angles seen from the cylinder centre (x = 0.2 + 0.1
+/// tan θ), so the ring cells are as close to polar cells as straight sides allow. The
+/// radial layers thicken outwards by `grading`; downstream of the box the columns start at
+/// the box cells' width and grow by `growth` up to `max_dx`.
+///
+/// Why the default is what it is (measured with `eulerfsi verify dfg-2d1 --dfg-mesh …`,
+/// issue #3): the point values of the P1disc pressure on the cylinder (Δp) converge at
+/// second order, with a constant set by the cells at the two stagnation points. The earlier
+/// mesh (8 ring cells in one layer, about `per-side=2,layers=1,left-cols=1,rows-below=1,
+/// rows-above=1`) had ring cells 2.5 times longer radially than around, and needed level 5
+/// (633k unknowns) for |Δp − ref|/ref ≤ 1e-4. With `per_side = 4` and two layers graded 1.5
+/// the cells near the cylinder are close to squares (0.020 × 0.020 inside, 0.03 × 0.05
+/// outside) and match the 0.05 cells of the surrounding grid, and level 3 (114k unknowns)
+/// meets all three DFG 2D-1 targets. Other gradings move the Δp error through zero (thin
+/// inner layers give too high a Δp, thick ones too low), so the level-3 figure of this
+/// mesh is partly cancellation; level 4 agrees with the reference to 4e-6.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DfgChannelMesh {
+    pub per_side: usize,
+    pub layers: usize,
+    pub grading: f64,
+    /// Columns between the inflow and the box.
+    pub left_cols: usize,
+    /// Rows between the lower wall and the box, and between the box and the upper wall.
+    pub wall_rows: [usize; 2],
+    pub growth: f64,
+    pub max_dx: f64,
+}
+
+impl Default for DfgChannelMesh {
+    fn default() -> Self {
+        Self {
+            per_side: 4,
+            layers: 2,
+            grading: 1.5,
+            left_cols: 2,
+            wall_rows: [2, 2],
+            growth: 1.25,
+            max_dx: 0.25,
         }
     }
-    let grid = |i: usize, j: usize| j * nx + i;
-    // the box [0.1, 0.3]²: x-indices 1..=3, y-indices 1..=3; its centre (2, 2) is the
-    // cylinder centre and is not used
-    let mut cells = Vec::new();
-    for j in 0..ny - 1 {
-        for i in 0..nx - 1 {
-            if (1..3).contains(&i) && (1..3).contains(&j) {
-                continue;
+}
+
+impl std::str::FromStr for DfgChannelMesh {
+    type Err = GeometryError;
+    /// `per-side=4,layers=2,…`: the keys not given keep their defaults.
+    fn from_str(text: &str) -> Result<Self, GeometryError> {
+        let mut m = Self::default();
+        for item in text.split(',').map(str::trim).filter(|t| !t.is_empty()) {
+            let (key, value) = item
+                .split_once('=')
+                .ok_or_else(|| GeometryError::Parameter {
+                    what: "DFG mesh item",
+                    expected: "key=value",
+                    got: format!("{item:?}"),
+                })?;
+            let bad = |expected: &'static str| GeometryError::Parameter {
+                what: "DFG mesh value",
+                expected,
+                got: format!("{key}={value}"),
+            };
+            let count = || {
+                value
+                    .parse::<usize>()
+                    .ok()
+                    .filter(|&n| n >= 1)
+                    .ok_or_else(|| bad("an integer ≥ 1"))
+            };
+            let real = || {
+                value
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite() && *v > 0.0)
+                    .ok_or_else(|| bad("a positive number"))
+            };
+            match key {
+                "per-side" => m.per_side = count()?,
+                "layers" => m.layers = count()?,
+                "grading" => m.grading = real()?,
+                "left-cols" => m.left_cols = count()?,
+                "rows-below" => m.wall_rows[0] = count()?,
+                "rows-above" => m.wall_rows[1] = count()?,
+                "growth" => m.growth = real()?.max(1.0),
+                "max-dx" => m.max_dx = real()?,
+                _ => {
+                    return Err(GeometryError::Parameter {
+                        what: "DFG mesh key",
+                        expected: "one of per-side, layers, grading, left-cols, rows-below, \
+                                   rows-above, growth, max-dx",
+                        got: format!("{key:?}"),
+                    })
+                }
             }
-            cells.push([
-                grid(i, j),
-                grid(i + 1, j),
-                grid(i + 1, j + 1),
-                grid(i, j + 1),
-            ]);
         }
+        Ok(m)
     }
-    // ring: box points at angles 0, 45, …, 315 degrees, and the circle points at the same angles
-    let box_pts = [
-        grid(3, 2),
-        grid(3, 3),
-        grid(2, 3),
-        grid(1, 3),
-        grid(1, 2),
-        grid(1, 1),
-        grid(2, 1),
-        grid(3, 1),
-    ];
-    let first_circle = vertices.len();
-    for k in 0..8 {
-        let a = std::f64::consts::FRAC_PI_4 * k as f64;
-        vertices.push([cx + r * a.cos(), cy + r * a.sin()]);
+}
+
+impl std::fmt::Display for DfgChannelMesh {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "per-side={},layers={},grading={},left-cols={},rows-below={},rows-above={},\
+             growth={},max-dx={}",
+            self.per_side,
+            self.layers,
+            self.grading,
+            self.left_cols,
+            self.wall_rows[0],
+            self.wall_rows[1],
+            self.growth,
+            self.max_dx
+        )
     }
-    let circle = |k: usize| first_circle + (k % 8);
-    for k in 0..8 {
-        cells.push([circle(k), box_pts[k], box_pts[(k + 1) % 8], circle(k + 1)]);
+}
+
+impl DfgChannelMesh {
+    /// The angular size of the cells on the cylinder at refinement level `level`, the h of
+    /// the DFG tables.
+    pub fn h_cylinder(&self, level: usize) -> f64 {
+        2.0 * std::f64::consts::PI * 0.05 / (4 * self.per_side) as f64 / (1 << level) as f64
     }
-    let parts = vec![
-        BoundaryPart {
-            name: "inflow".into(),
-            curve: Curve::Straight,
-        },
-        BoundaryPart {
-            name: "outflow".into(),
-            curve: Curve::Straight,
-        },
-        BoundaryPart {
-            name: "wall".into(),
-            curve: Curve::Straight,
-        },
-        BoundaryPart {
-            name: "cylinder".into(),
-            curve: Curve::Circle {
-                centre: [cx, cy],
-                radius: r,
+
+    pub fn build(&self) -> Result<QuadMesh, MeshError> {
+        use std::f64::consts::FRAC_PI_2;
+        let (cx, cy, r, a) = (0.2, 0.2, 0.05, 0.1);
+        let n = self.per_side.max(1);
+        let side: Vec<f64> = (0..=n)
+            .map(|k| a * (-std::f64::consts::FRAC_PI_4 + FRAC_PI_2 * k as f64 / n as f64).tan())
+            .collect();
+        let uniform = |lo: f64, hi: f64, m: usize| -> Vec<f64> {
+            (0..m)
+                .map(|k| lo + (hi - lo) * k as f64 / m as f64)
+                .collect()
+        };
+        // x-lines: inflow columns, the box, then graded columns to the outflow
+        let mut xs = uniform(0.0, cx - a, self.left_cols.max(1));
+        xs.extend(side.iter().map(|t| cx + t));
+        let x_box_end = cx + a;
+        let mut dx = 2.0 * a / n as f64;
+        let mut downstream = vec![];
+        let mut x = x_box_end;
+        while x < 2.2 - 1e-9 {
+            x += dx;
+            downstream.push(x);
+            dx = (dx * self.growth).min(self.max_dx);
+        }
+        // stretch the downstream columns so that the last line is the outflow
+        let stretch = (2.2 - x_box_end) / (x - x_box_end);
+        xs.extend(
+            downstream
+                .iter()
+                .map(|x| x_box_end + (x - x_box_end) * stretch),
+        );
+        let mut ys = uniform(0.0, cy - a, self.wall_rows[0].max(1));
+        ys.extend(side.iter().map(|t| cy + t));
+        ys.pop();
+        ys.extend(uniform(cy + a, 0.41, self.wall_rows[1].max(1)));
+        ys.push(0.41);
+        let (nx, ny) = (xs.len(), ys.len());
+        let mut vertices = Vec::new();
+        for &y in &ys {
+            for &x in &xs {
+                vertices.push([x, y]);
+            }
+        }
+        let grid = |i: usize, j: usize| j * nx + i;
+        let i0 = self.left_cols.max(1);
+        let j0 = self.wall_rows[0].max(1);
+        let in_box = |i: usize, j: usize| (i0..i0 + n).contains(&i) && (j0..j0 + n).contains(&j);
+        let mut cells = Vec::new();
+        for j in 0..ny - 1 {
+            for i in 0..nx - 1 {
+                if !in_box(i, j) {
+                    cells.push([
+                        grid(i, j),
+                        grid(i + 1, j),
+                        grid(i + 1, j + 1),
+                        grid(i, j + 1),
+                    ]);
+                }
+            }
+        }
+        // the box boundary counter-clockwise from its lower right corner
+        let mut box_pts = Vec::with_capacity(4 * n);
+        box_pts.extend((0..n).map(|k| grid(i0 + n, j0 + k)));
+        box_pts.extend((0..n).map(|k| grid(i0 + n - k, j0 + n)));
+        box_pts.extend((0..n).map(|k| grid(i0, j0 + n - k)));
+        box_pts.extend((0..n).map(|k| grid(i0 + k, j0)));
+        let m = self.layers.max(1);
+        let thickness: Vec<f64> = (0..m).map(|j| self.grading.powi(j as i32)).collect();
+        let total: f64 = thickness.iter().sum();
+        // rings[l][k]: vertex of layer line l (0 = circle, m = box) at angular position k
+        let mut rings: Vec<Vec<usize>> = Vec::with_capacity(m + 1);
+        let mut frac = 0.0;
+        for l in 0..m {
+            let mut ring = Vec::with_capacity(4 * n);
+            for &b in &box_pts {
+                let pb = vertices[b];
+                let theta = (pb[1] - cy).atan2(pb[0] - cx);
+                let pc = [cx + r * theta.cos(), cy + r * theta.sin()];
+                vertices.push([
+                    pc[0] + frac * (pb[0] - pc[0]),
+                    pc[1] + frac * (pb[1] - pc[1]),
+                ]);
+                ring.push(vertices.len() - 1);
+            }
+            rings.push(ring);
+            frac += thickness[l] / total;
+        }
+        rings.push(box_pts);
+        let na = 4 * n;
+        for l in 0..m {
+            for k in 0..na {
+                let k1 = (k + 1) % na;
+                cells.push([rings[l][k], rings[l + 1][k], rings[l + 1][k1], rings[l][k1]]);
+            }
+        }
+        let parts = vec![
+            BoundaryPart {
+                name: "inflow".into(),
+                curve: Curve::Straight,
             },
-        },
-    ];
-    let mut bnd = Vec::new();
-    for j in 0..ny - 1 {
-        bnd.push(([grid(0, j), grid(0, j + 1)], 0));
-        bnd.push(([grid(nx - 1, j), grid(nx - 1, j + 1)], 1));
+            BoundaryPart {
+                name: "outflow".into(),
+                curve: Curve::Straight,
+            },
+            BoundaryPart {
+                name: "wall".into(),
+                curve: Curve::Straight,
+            },
+            BoundaryPart {
+                name: "cylinder".into(),
+                curve: Curve::Circle {
+                    centre: [cx, cy],
+                    radius: r,
+                },
+            },
+        ];
+        let mut bnd = Vec::new();
+        for j in 0..ny - 1 {
+            bnd.push(([grid(0, j), grid(0, j + 1)], 0));
+            bnd.push(([grid(nx - 1, j), grid(nx - 1, j + 1)], 1));
+        }
+        for i in 0..nx - 1 {
+            bnd.push(([grid(i, 0), grid(i + 1, 0)], 2));
+            bnd.push(([grid(i, ny - 1), grid(i + 1, ny - 1)], 2));
+        }
+        for k in 0..na {
+            bnd.push(([rings[0][k], rings[0][(k + 1) % na]], 3));
+        }
+        compact(vertices, cells, parts, &bnd)
     }
-    for i in 0..nx - 1 {
-        bnd.push(([grid(i, 0), grid(i + 1, 0)], 2));
-        bnd.push(([grid(i, ny - 1), grid(i + 1, ny - 1)], 2));
-    }
-    for k in 0..8 {
-        bnd.push(([circle(k), circle(k + 1)], 3));
-    }
-    // the unused box centre vertex stays in the list but belongs to no cell: drop it
-    compact(vertices, cells, parts, &bnd)
 }
 
 /// Why a coarse mesh of a standard geometry could not be built.
@@ -321,7 +496,7 @@ mod tests {
         // area converges at second order in h as boundary nodes move onto the circle
         let exact = 2.2 * 0.41 - std::f64::consts::PI * 0.05f64.powi(2);
         let coarse = dfg_channel().unwrap();
-        assert_eq!(coarse.n_cells(), 56);
+        assert_eq!(coarse.n_cells(), 160);
         let mut last = f64::INFINITY;
         for level in 0..5 {
             let m = coarse.refined(level);
@@ -335,5 +510,29 @@ mod tests {
             last = err;
         }
         assert!(last < 1e-5);
+    }
+
+    #[test]
+    fn dfg_mesh_text_form_round_trips_and_bad_keys_are_named() {
+        let m: DfgChannelMesh = "per-side=8,layers=3".parse().unwrap();
+        assert_eq!((m.per_side, m.layers, m.grading), (8, 3, 1.5));
+        let back: DfgChannelMesh = m.to_string().parse().unwrap();
+        assert_eq!(back, m);
+        let err = "per-sides=4".parse::<DfgChannelMesh>().unwrap_err();
+        assert!(err.to_string().contains("per-sides"), "{err}");
+        let err = "layers=0".parse::<DfgChannelMesh>().unwrap_err();
+        assert!(err.to_string().contains("layers=0"), "{err}");
+        // every member of the family is a valid mesh whose cylinder has 4·per_side edges
+        for text in ["per-side=2,layers=1", "per-side=6,layers=3,grading=1.2"] {
+            let m: DfgChannelMesh = text.parse().unwrap();
+            let mesh = m.build().unwrap();
+            let cyl = mesh.boundary_part("cylinder").unwrap();
+            let n = mesh
+                .edge_boundary
+                .iter()
+                .filter(|b| **b == Some(cyl))
+                .count();
+            assert_eq!(n, 4 * m.per_side, "{text}");
+        }
     }
 }

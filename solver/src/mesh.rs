@@ -273,12 +273,127 @@ impl QuadMesh {
     }
 
     /// `levels` successive refinements.
+    ///
+    /// Where a coarse cell has a curved boundary edge, the new vertices inside it are then
+    /// placed by the cell's transfinite (Gordon–Hall) map with the exact curve
+    /// (`transfinite_point`), not by the recursive midpoints of `refine`. The boundary nodes
+    /// are the same either way; what changes is the interior. Recursive midpoints blend the
+    /// curve in only one coarse cell deep, which leaves kinks of size O(H²) (H the coarse
+    /// cell size) along every coarse-level line, so the fine cells next to the curve never
+    /// become parallelograms as h → 0. Point values at the curve (the DFG Δp, SPEC §5) then
+    /// converge at a reduced order. The global map gives a smooth family of meshes.
+    /// (deal.II's `TransfiniteInterpolationManifold` is the same construction.)
     pub fn refined(&self, levels: usize) -> Self {
         let mut m = self.clone();
         for _ in 0..levels {
             m = m.refine();
         }
+        if levels > 0 {
+            self.place_by_transfinite_maps(&mut m, levels);
+        }
         m
+    }
+
+    /// Whether local edge `k` of cell `c` lies on a curved boundary part.
+    fn edge_is_curved(&self, c: usize, k: usize) -> bool {
+        self.edge_boundary[self.cell_edges[c][k]]
+            .is_some_and(|part| !matches!(self.boundary_parts[part].curve, Curve::Straight))
+    }
+
+    /// The point of local edge `k` of cell `c` at parameter u ∈ [0, 1] (from vertex k to
+    /// vertex k+1): linear on straight edges, uniform in angle on circular arcs, which is
+    /// where `refine`'s radial projection of chord midpoints puts the boundary nodes.
+    fn edge_point(&self, c: usize, k: usize, u: f64) -> [f64; 2] {
+        let (pa, pb) = (
+            self.vertices[self.cells[c][k]],
+            self.vertices[self.cells[c][(k + 1) % 4]],
+        );
+        let straight = [pa[0] + u * (pb[0] - pa[0]), pa[1] + u * (pb[1] - pa[1])];
+        match self.edge_boundary[self.cell_edges[c][k]].map(|p| &self.boundary_parts[p].curve) {
+            Some(Curve::Circle { centre, radius }) => {
+                let a0 = (pa[1] - centre[1]).atan2(pa[0] - centre[0]);
+                let a1 = (pb[1] - centre[1]).atan2(pb[0] - centre[0]);
+                // the arc between the two vertices is the short one: |Δ| < π
+                let mut da = a1 - a0;
+                if da > std::f64::consts::PI {
+                    da -= 2.0 * std::f64::consts::PI;
+                } else if da < -std::f64::consts::PI {
+                    da += 2.0 * std::f64::consts::PI;
+                }
+                let a = a0 + u * da;
+                [centre[0] + radius * a.cos(), centre[1] + radius * a.sin()]
+            }
+            _ => straight,
+        }
+    }
+
+    /// The transfinite (Gordon–Hall 1973) map of coarse cell `c` at (s, t) ∈ [0, 1]²,
+    /// vertex 0 at (0, 0), 1 at (1, 0), 2 at (1, 1), 3 at (0, 1): the sum of the four edge
+    /// curves blended linearly across the cell, minus the bilinear map of the corners.
+    pub fn transfinite_point(&self, c: usize, s: f64, t: f64) -> [f64; 2] {
+        let p = |k: usize| self.vertices[self.cells[c][k]];
+        let bottom = self.edge_point(c, 0, s);
+        let right = self.edge_point(c, 1, t);
+        let top = self.edge_point(c, 2, 1.0 - s);
+        let left = self.edge_point(c, 3, 1.0 - t);
+        let mut x = [0.0; 2];
+        for d in 0..2 {
+            let bilinear = (1.0 - s) * (1.0 - t) * p(0)[d]
+                + s * (1.0 - t) * p(1)[d]
+                + s * t * p(2)[d]
+                + (1.0 - s) * t * p(3)[d];
+            x[d] =
+                (1.0 - t) * bottom[d] + t * top[d] + (1.0 - s) * left[d] + s * right[d] - bilinear;
+        }
+        x
+    }
+
+    /// Re-places the vertices of `fine` (this mesh refined `levels` times by `refine`) that
+    /// lie inside or on coarse cells with a curved edge at their transfinite-map position.
+    /// Relies on `refine`'s numbering: the children of cell c are 4c..4c+4 with child k in
+    /// quadrant k of the parent's reference square and the same orientation, so fine cell f
+    /// descends from coarse cell f >> 2·levels along the base-4 digits of f.
+    fn place_by_transfinite_maps(&self, fine: &mut QuadMesh, levels: usize) {
+        let curved: Vec<bool> = (0..self.n_cells())
+            .map(|c| (0..4).any(|k| self.edge_is_curved(c, k)))
+            .collect();
+        if !curved.iter().any(|&b| b) {
+            return;
+        }
+        let coarse_nv = self.vertices.len();
+        let size = 0.5_f64.powi(levels as i32);
+        for f in 0..fine.n_cells() {
+            let c = f >> (2 * levels);
+            if !curved[c] {
+                continue;
+            }
+            let (mut s0, mut t0, mut h) = (0.0, 0.0, 1.0);
+            for l in (0..levels).rev() {
+                h *= 0.5;
+                match (f >> (2 * l)) & 3 {
+                    1 => s0 += h,
+                    2 => {
+                        s0 += h;
+                        t0 += h;
+                    }
+                    3 => t0 += h,
+                    _ => {}
+                }
+            }
+            let corners = [
+                (s0, t0),
+                (s0 + size, t0),
+                (s0 + size, t0 + size),
+                (s0, t0 + size),
+            ];
+            for (k, (s, t)) in corners.into_iter().enumerate() {
+                let v = fine.cells[f][k];
+                // the coarse vertices stay exactly where the coarse mesh has them
+                if v >= coarse_nv {
+                    fine.vertices[v] = self.transfinite_point(c, s, t);
+                }
+            }
+        }
     }
 
     /// Moves every vertex that is not on the boundary by `map`, for the distorted-mesh
@@ -366,6 +481,28 @@ mod tests {
             assert!((area - 1.0).abs() < 1e-14);
             assert!((m.h_max() - 2f64.sqrt() / n as f64).abs() < 1e-14);
         }
+    }
+
+    #[test]
+    fn refined_interior_nodes_follow_the_transfinite_map_of_curved_coarse_cells() {
+        // One layer of 8 annulus sectors: both edges of each coarse cell are arcs, and its
+        // Gordon–Hall map is then exactly polar, so after refinement every vertex lies on
+        // one of the circles r = r_i + k (r_o − r_i)/2^L at one of the angles 2πj/(8·2^L).
+        // Recursive chord midpoints would leave the interior circles as polygons.
+        let (ri, ro, levels) = (0.3, 0.5, 3);
+        let coarse = crate::geometries::annulus(ri, ro, 8, 1).unwrap();
+        let fine = coarse.refined(levels);
+        let n = 1 << levels;
+        for p in &fine.vertices {
+            let r = p[0].hypot(p[1]);
+            let k = (r - ri) / (ro - ri) * n as f64;
+            assert!((k - k.round()).abs() < 1e-12, "radius {r} off the circles");
+            let j = p[1].atan2(p[0]) / (2.0 * std::f64::consts::PI) * (8 * n) as f64;
+            assert!((j - j.round()).abs() < 1e-11, "angle off the rays at {p:?}");
+        }
+        // coarse cells without a curved edge keep the plain midpoint refinement
+        let square = QuadMesh::unit_square(1).refined(2);
+        assert_eq!(square.vertices, QuadMesh::unit_square(3).vertices);
     }
 
     #[test]

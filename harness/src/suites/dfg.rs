@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use eulerfsi::flow::{SteadyFlow, VelocityBc};
 use eulerfsi::forces::{force_coefficients, volume_force};
-use eulerfsi::geometries::dfg_channel;
+use eulerfsi::geometries::DfgChannelMesh;
 use eulerfsi::navier_stokes::ViscousForm;
 use eulerfsi::newton::{JacobianUpdate, NewtonSettings};
 use eulerfsi::probe;
@@ -35,6 +35,10 @@ fn zero(_: [f64; 2]) -> [f64; 2] {
     [0.0, 0.0]
 }
 
+/// The level on which the default mesh meets the issue-#3 targets (|C_D − ref|/ref ≤ 1e-4,
+/// |C_L − ref|/ref ≤ 1e-3, |Δp − ref|/ref ≤ 1e-4).
+pub const TARGET_LEVEL: usize = 3;
+
 /// Values of one level.
 pub struct DfgValues {
     pub ndof: usize,
@@ -50,6 +54,8 @@ pub struct DfgValues {
     /// The jumps of p_h between the two cells that share each probe point (front, back):
     /// how much the choice of cell could move Δp (issue #3 question (a)).
     pub p_jump: [f64; 2],
+    /// p_h at the front and back probe points (Δp is their difference).
+    pub p_probe: [f64; 2],
     /// |u_h| on the [`SPEED_GRID`] (NaN outside the fluid).
     pub speed: Vec<f64>,
 }
@@ -134,15 +140,20 @@ pub struct Dfg1Config {
     /// Gauss points per direction.
     pub quadrature: usize,
     pub verbose: bool,
+    /// The coarse mesh (SPEC §5; `--dfg-mesh`).
+    pub mesh: DfgChannelMesh,
 }
 
 impl Default for Dfg1Config {
     fn default() -> Self {
         Self {
             solver: "faer+sc".into(),
-            reuse: None,
+            // measured at level 3: 3 factorisations (8 Newton steps) instead of 5, 11.0 s
+            // instead of 15.3 s, the same C_D, C_L, Δp to 3 digits of their errors
+            reuse: Some(0.3),
             quadrature: 3,
             verbose: false,
+            mesh: DfgChannelMesh::default(),
         }
     }
 }
@@ -151,7 +162,9 @@ impl Default for Dfg1Config {
 pub fn solve_level(level: usize, cfg: &Dfg1Config) -> Result<DfgValues, HarnessError> {
     let (solver, reuse, verbose) = (cfg.solver.as_str(), cfg.reuse, cfg.verbose);
     let t = Instant::now();
-    let mesh = dfg_channel()
+    let mesh = cfg
+        .mesh
+        .build()
         .map_err(|e| HarnessError::Other(format!("DFG coarse mesh: {e}")))?
         .refined(level);
     let problem = SteadyFlow {
@@ -191,7 +204,8 @@ pub fn solve_level(level: usize, cfg: &Dfg1Config) -> Result<DfgValues, HarnessE
         probe::evaluate(&mesh, dofs, &x, "p", pt)
             .ok_or_else(|| HarnessError::Other(format!("pressure probe {pt:?} outside the mesh")))
     };
-    let dp = p([0.15, 0.2])? - p([0.25, 0.2])?;
+    let p_probe = [p([0.15, 0.2])?, p([0.25, 0.2])?];
+    let dp = p_probe[0] - p_probe[1];
     let jump = |pt| {
         let v = pressure_per_cell(&mesh, dofs, &x, pt);
         v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
@@ -211,6 +225,7 @@ pub fn solve_level(level: usize, cfg: &Dfg1Config) -> Result<DfgValues, HarnessE
         factor_s: newton.factor_s,
         solve_s: newton.solve_s,
         p_jump,
+        p_probe,
         speed,
     })
 }
@@ -238,7 +253,7 @@ pub fn run(levels: Levels, cfg: &Dfg1Config) -> Result<SuiteResult, HarnessError
         let mut row = Row::new();
         row.insert("level".into(), json!(level));
         row.insert("ndof".into(), json!(v.ndof));
-        row.insert("h".into(), json!(0.1 / (1usize << level) as f64));
+        row.insert("h".into(), json!(cfg.mesh.h_cylinder(level)));
         row.insert("cd".into(), json!(v.cd));
         row.insert("cl".into(), json!(v.cl));
         row.insert("dp".into(), json!(v.dp));
@@ -253,6 +268,8 @@ pub fn run(levels: Levels, cfg: &Dfg1Config) -> Result<SuiteResult, HarnessError
         row.insert("solve_s".into(), json!(v.solve_s));
         row.insert("p_jump_front".into(), json!(v.p_jump[0]));
         row.insert("p_jump_back".into(), json!(v.p_jump[1]));
+        row.insert("p_front".into(), json!(v.p_probe[0]));
+        row.insert("p_back".into(), json!(v.p_probe[1]));
         if cfg.verbose {
             pb.println(format!(
                 "dfg-2d1 level {level}: {}",
@@ -267,17 +284,18 @@ pub fn run(levels: Levels, cfg: &Dfg1Config) -> Result<SuiteResult, HarnessError
         pb.inc(1);
     }
     pb.finish_and_clear();
-    // The issue-#3 accuracy targets are informative here (`*_target`, not `*_ceiling`) until
-    // the suite meets them on a level within its time budget.
+    // The issue-#3 accuracy targets. They are judged (`*_ceiling`, a failure of the suite)
+    // when the run reaches the level the default mesh meets them on, and are informative
+    // (`*_target`) for coarser runs such as the unit test's.
     if let Some(last) = result.rows.last() {
-        for k in ["err_cd", "err_cl", "err_dp"] {
+        let judged = levels.last >= TARGET_LEVEL;
+        for (k, target) in [("err_cd", 1e-4), ("err_cl", 1e-3), ("err_dp", 1e-4)] {
             result
                 .summary
                 .insert(format!("{k}_finest"), last[k].clone());
+            let bound = if judged { "finest_ceiling" } else { "target" };
+            result.summary.insert(format!("{k}_{bound}"), json!(target));
         }
-        result.summary.insert("err_cd_target".into(), json!(1e-4));
-        result.summary.insert("err_cl_target".into(), json!(1e-3));
-        result.summary.insert("err_dp_target".into(), json!(1e-4));
     }
     if let Some((level, wall)) = best {
         result
@@ -287,7 +305,9 @@ pub fn run(levels: Levels, cfg: &Dfg1Config) -> Result<SuiteResult, HarnessError
             .summary
             .insert("wall_s_first_level_meeting_all".into(), json!(wall));
     }
+    let coarse_cells = cfg.mesh.build().map_or(0, |m| m.n_cells());
     let m = &mut result.meta;
+    m.insert("mesh".into(), json!(cfg.mesh.to_string()));
     if let Some((level, speed)) = finest_speed {
         let (xr, yr, nx, ny) = SPEED_GRID;
         // 4 significant digits are plenty for a picture and keep the JSON small
@@ -321,16 +341,20 @@ pub fn run(levels: Levels, cfg: &Dfg1Config) -> Result<SuiteResult, HarnessError
     m.insert(
         "description".into(),
         json!(format!(
-            "Schäfer & Turek (1996) 2D-1 on a 56-cell coarse quad mesh refined L times, the \
-             cylinder followed exactly (refined nodes projected on the circle, isoparametric \
-             Q2 there), {} Gauss points per direction. Newton from rest. C_D, C_L from the volume (Babuška–Miller) \
+            "Schäfer & Turek (1996) 2D-1 on the coarse quad mesh `{}` ({} cells: an O-grid \
+             around the cylinder, `eulerfsi::geometries::DfgChannelMesh`) refined L times, \
+             the cylinder followed exactly (refined boundary nodes on the circle, interior \
+             nodes of the curved coarse cells by their transfinite map, isoparametric Q2 at \
+             the circle), {} Gauss points per direction. Newton from rest. C_D, C_L from the volume (Babuška–Miller) \
              formulation, Δp = p(0.15,0.2) − p(0.25,0.2). Reference: C_D = {cd_ref}, \
              C_L = {cl_ref}, Δp = {dp_ref} (`references/dfg-2d1.json`). `err_*` are relative \
              errors; `wall_s` is the whole run of the level (mesh to forces), one thread, \
-             solver `{solver}`{}; h is the size of the ring cells at the cylinder (0.1/2^L). \
+             solver `{solver}`{}; h is the size of the cells along the cylinder. \
              `p_jump_front`/`p_jump_back`: the jump of the discontinuous p_h between the two \
              cells that share the probe point (a vertex on the cylinder at every level); Δp \
              uses their average.",
+            cfg.mesh,
+            coarse_cells,
             cfg.quadrature,
             cfg.reuse.map_or(String::new(), |r| format!(
                 ", Newton keeping the factorisation while ‖R‖ contracts by {r}"

@@ -24,7 +24,7 @@ use std::time::Instant;
 
 use eulerfsi::flow::{SteadyFlow, VelocityBc};
 use eulerfsi::forces::{force_coefficients, volume_force};
-use eulerfsi::geometries::dfg_channel;
+use eulerfsi::geometries::DfgChannelMesh;
 use eulerfsi::navier_stokes::{NavierStokes, ViscousForm};
 use eulerfsi::newton::{JacobianUpdate, NewtonSettings};
 use eulerfsi::time_scheme::TimeScheme;
@@ -78,6 +78,8 @@ pub struct ShedConfig {
     /// ρ of the Jacobian reuse; None: exact Newton every step.
     pub reuse: Option<f64>,
     pub verbose: bool,
+    /// The coarse mesh (`--dfg-mesh`).
+    pub mesh: DfgChannelMesh,
 }
 
 impl ShedConfig {
@@ -90,6 +92,7 @@ impl ShedConfig {
             solver: "faer+sc".into(),
             reuse: Some(0.5),
             verbose: false,
+            mesh: DfgChannelMesh::default(),
         }
     }
 }
@@ -207,7 +210,9 @@ pub struct ShedValues {
 
 pub fn solve_level(cfg: &ShedConfig) -> Result<ShedValues, HarnessError> {
     let wall = Instant::now();
-    let mesh = dfg_channel()
+    let mesh = cfg
+        .mesh
+        .build()
         .map_err(|e| HarnessError::Other(format!("DFG coarse mesh: {e}")))?
         .refined(cfg.level);
     let jacobian = match cfg.reuse {
@@ -367,6 +372,7 @@ fn interval(refv: &serde_json::Value, key: &str) -> [f64; 2] {
 pub fn run(
     levels: Levels,
     dt: f64,
+    mesh: &DfgChannelMesh,
     solver: &str,
     reuse: Option<f64>,
     verbose: bool,
@@ -388,6 +394,7 @@ pub fn run(
             solver: solver.to_string(),
             reuse,
             verbose,
+            mesh: mesh.clone(),
             ..ShedConfig::new(level, dt)
         };
         let v = solve_level(&cfg)?;
