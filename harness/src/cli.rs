@@ -54,9 +54,10 @@ pub struct VerifyArgs {
     /// thesis, thesis-sharp, blended.
     #[arg(long, value_delimiter = ',')]
     pub formulation: Vec<String>,
-    /// Time step of the unsteady suites (dfg-2d2).
-    #[arg(long)]
-    pub dt: Option<f64>,
+    /// Time steps of the unsteady suites (dfg-2d2), comma-separated: each level is run with
+    /// each, and two or more give the Δt → 0 extrapolation.
+    #[arg(long, value_delimiter = ',')]
+    pub dt: Vec<f64>,
     /// Newton keeps the factorisation while ‖R‖ contracts by this factor per step (dfg-2d1,
     /// dfg-2d2); 0 = exact Newton. Default: the suite's own.
     #[arg(long)]
@@ -110,9 +111,13 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
                 Some(_) => None,
                 None => Some(0.5),
             };
-            let dt = args.dt.unwrap_or(crate::suites::dfg_2d2::DEFAULT_DT);
+            let dts = if args.dt.is_empty() {
+                vec![crate::suites::dfg_2d2::DEFAULT_DT]
+            } else {
+                args.dt.clone()
+            };
             let mesh = args.dfg_mesh.clone().unwrap_or_default();
-            crate::suites::dfg_2d2::run(levels, dt, &mesh, &args.solver, reuse, args.verbose)?
+            crate::suites::dfg_2d2::run(levels, &dts, &mesh, &args.solver, reuse, args.verbose)?
         }
         "area-table" => {
             let cfg = crate::suites::area_table::AreaTableConfig {
@@ -237,7 +242,8 @@ pub fn report(opts: &ReportArgs) -> CliResult {
                 last: opts.max_level.min(4),
             },
         ),
-        // one shedding run of about a minute; the finer levels are `verify dfg-2d2`
+        // level 2 with three time steps (dfg_2d2::REPORT_DTS, about 8 minutes); the finer
+        // levels are `verify dfg-2d2 --levels 3..4`
         ("dfg-2d2", Levels { first: 2, last: 2 }),
         // the elastic particle (issue #4): Jacobian check on a small mesh, the area table
         // against thesis Table 4.1, and the sweeps at maximum stretch
@@ -270,7 +276,11 @@ pub fn report(opts: &ReportArgs) -> CliResult {
             quadrature: 3,
             verbose: opts.verbose,
             formulation: Vec::new(),
-            dt: None,
+            dt: if suite == "dfg-2d2" {
+                crate::suites::dfg_2d2::REPORT_DTS.to_vec()
+            } else {
+                Vec::new()
+            },
             jacobian_reuse: None,
             dfg_mesh: None,
         })?;

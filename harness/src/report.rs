@@ -479,6 +479,16 @@ fn interval_table(r: &SuiteResult) -> String {
             format::sig(lo, 4),
             format::sig(hi, 4)
         ));
+        // the Δt → 0 extrapolation of the finest level, where the suite gives one
+        if let Some(v0) = r.summary.get(&format!("{k}_dt0")).and_then(Value::as_f64) {
+            let inside = if v0 >= lo && v0 <= hi { "✔" } else { "✘" };
+            md.push_str(&format!(
+                "| `{k}`, Δt → 0 | {} | [{}, {}] | {inside} |\n",
+                format::sig(v0, 5),
+                format::sig(lo, 4),
+                format::sig(hi, 4)
+            ));
+        }
     }
     md.push('\n');
     md

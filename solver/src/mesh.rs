@@ -3,7 +3,9 @@
 //! Level L+1 is level L with every cell split in four through its edge midpoints and its
 //! centre. A boundary edge belongs to a named boundary part; where that part carries an exact
 //! curve (a circular arc), new boundary nodes are projected onto it, so that refinement
-//! converges to the true domain instead of to the coarse polygon.
+//! converges to the true domain instead of to the coarse polygon; `refined` then places the
+//! interior nodes of coarse cells with a curved edge by the cell's transfinite map, so the
+//! fine cells near the curve become parallelograms as h → 0.
 
 use std::collections::HashMap;
 

@@ -42,6 +42,9 @@ const DIAMETER: f64 = 0.1;
 const CENTRE: [f64; 2] = [0.2, 0.2];
 /// The suite's default time step.
 pub const DEFAULT_DT: f64 = 0.01;
+/// The report's time steps: Δt, Δt/2, Δt/4 on one level show the order in Δt and give the
+/// Δt → 0 values (about 8 minutes at level 2).
+pub const REPORT_DTS: [f64; 3] = [0.01, 0.005, 0.0025];
 /// Length of the start-up disturbance (about one shedding period).
 const T_KICK: f64 = 0.3;
 /// Peak angular speed of the disturbance: surface speed Ω r = Ū.
@@ -361,6 +364,12 @@ pub fn solve_level(cfg: &ShedConfig) -> Result<ShedValues, HarnessError> {
     })
 }
 
+/// The Δt → 0 value of a second-order quantity from its values at Δt and Δt/2:
+/// v(0) = v(Δt/2) + (v(Δt/2) − v(Δt))/3 (Richardson).
+fn richardson_dt0(at_dt: f64, at_half_dt: f64) -> f64 {
+    at_half_dt + (at_half_dt - at_dt) / 3.0
+}
+
 fn interval(refv: &serde_json::Value, key: &str) -> [f64; 2] {
     let a = &refv[key];
     [
@@ -369,9 +378,13 @@ fn interval(refv: &serde_json::Value, key: &str) -> [f64; 2] {
     ]
 }
 
+/// Runs each level with each time step of `dts` (largest first). With two or more steps the
+/// finest level's values are also extrapolated to Δt → 0 (`*_dt0` in the summary), by
+/// Richardson's rule for a second-order scheme from the two smallest steps; with three the
+/// observed order in Δt of C_L,max is reported too (`order_dt_cl_max`).
 pub fn run(
     levels: Levels,
-    dt: f64,
+    dts: &[f64],
     mesh: &DfgChannelMesh,
     solver: &str,
     reuse: Option<f64>,
@@ -385,11 +398,22 @@ pub fn run(
     );
     let inside = |v: f64, i: [f64; 2]| v >= i[0] && v <= i[1];
     let mut result = SuiteResult::new("dfg-2d2");
-    let pb = super::progress(levels.iter().count(), "dfg-2d2");
+    let mut dts = dts.to_vec();
+    dts.sort_by(|a, b| b.total_cmp(a));
+    dts.dedup();
+    if dts.is_empty() || dts.iter().any(|dt| !(*dt > 0.0 && dt.is_finite())) {
+        return Err(HarnessError::Other(format!(
+            "dfg-2d2: the time steps must be positive, got {dts:?}"
+        )));
+    }
+    let pb = super::progress(levels.iter().count() * dts.len(), "dfg-2d2");
     let mut first_inside: Option<(usize, f64)> = None;
     let mut finest_series = None;
-    for level in levels.iter() {
-        pb.set_message(format!("level {level}"));
+    for (level, dt) in levels
+        .iter()
+        .flat_map(|l| dts.iter().map(move |dt| (l, *dt)))
+    {
+        pb.set_message(format!("level {level}, Δt = {dt}"));
         let cfg = ShedConfig {
             solver: solver.to_string(),
             reuse,
@@ -446,6 +470,30 @@ pub fn run(
                 .insert(format!("{k}_finest"), last[k].clone());
         }
     }
+    // Δt → 0 on the finest level: CN's error is c Δt², so v(0) ≈ v(Δt/2) + (v(Δt/2) − v(Δt))/3
+    let finest: Vec<&Row> = result
+        .rows
+        .iter()
+        .filter(|r| r["level"] == json!(levels.last))
+        .collect();
+    if finest.len() >= 2 {
+        let n = finest.len();
+        for k in ["cd_max", "cl_max", "strouhal"] {
+            let v = |i: usize| finest[i][k].as_f64().unwrap_or(f64::NAN);
+            let ext = richardson_dt0(v(n - 2), v(n - 1));
+            result.summary.insert(format!("{k}_dt0"), json!(ext));
+        }
+        if n >= 3 {
+            let v = |i: usize| finest[i]["cl_max"].as_f64().unwrap_or(f64::NAN);
+            let ratio = (v(n - 3) - v(n - 2)) / (v(n - 2) - v(n - 1));
+            let h_ratio = finest[n - 3]["dt"].as_f64().unwrap_or(f64::NAN)
+                / finest[n - 2]["dt"].as_f64().unwrap_or(f64::NAN);
+            result.summary.insert(
+                "order_dt_cl_max".into(),
+                json!(ratio.abs().ln() / h_ratio.ln()),
+            );
+        }
+    }
     if let Some((level, wall)) = first_inside {
         result
             .summary
@@ -491,7 +539,7 @@ pub fn run(
         "description".into(),
         json!(format!(
             "Schäfer & Turek (1996) 2D-2 (U_max = 1.5, Ū = 1, ν = 10⁻³) on the 2D-1 mesh \
-             refined L times. Crank–Nicolson, Δt = {dt}, Newton per step with the factorisation \
+             refined L times. Crank–Nicolson, Δt = {dts:?}, Newton per step with the factorisation \
              kept while the residual contracts (ρ = {}). Start: the steady Re = 100 solution, \
              the cylinder turning for t < {T_KICK} (ω = Ω sin(πt/{T_KICK}), Ω r = Ū) to set off \
              the shedding; the run stops when two successive C_L periods agree to 1e-3. \
@@ -501,7 +549,9 @@ pub fn run(
              intervals (`references/dfg-2d2.json`): C_D,max {icd:?}, C_L,max {icl:?}, St \
              {ist:?}. `wall_s` is the whole level (mesh, steady start, stepping, forces); \
              `steady_s` the steady start within it; `assemble_s`/`factor_s`/`solve_s` the \
-             stepping's Newton parts; one thread, solver `{solver}`.",
+             stepping's Newton parts; one thread, solver `{solver}`. With several Δt the \
+             summary's `*_dt0` are the finest level's values extrapolated to Δt → 0 \
+             (Richardson, order 2) and the interval table shows them beside the finest row.",
             reuse.map_or("exact Newton".to_string(), |r| r.to_string())
         )),
     );
@@ -511,6 +561,13 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn richardson_removes_the_second_order_term() {
+        // v(Δt) = 0.987 − 40 Δt²: exact at Δt → 0 from Δt = 0.01 and 0.005
+        let v = |dt: f64| 0.987 - 40.0 * dt * dt;
+        assert!((richardson_dt0(v(0.01), v(0.005)) - 0.987).abs() < 1e-14);
+    }
 
     #[test]
     fn parabola_recovers_the_peak_of_a_quadratic() {
