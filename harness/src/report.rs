@@ -300,7 +300,7 @@ fn readme(
     }
 
     md.push_str("## Overview\n\n");
-    md.push_str("| Suite | Rows | Rates vs floors |");
+    md.push_str("| Suite | Rows | Floors and ceilings |");
     if comparison.is_some() {
         md.push_str(" Against the baseline |");
     }
@@ -313,7 +313,7 @@ fn readme(
     for r in results {
         let (met, total) = floors_met(r);
         let floors = if total == 0 {
-            "no floors".to_string()
+            "none".to_string()
         } else if met == total {
             format!("✔ {met}/{total}")
         } else {
@@ -372,18 +372,32 @@ fn readme(
     md
 }
 
-/// The summary entries that have a floor: (met, total).
+/// A summary entry's bound: `<key>_floor` (the value must be ≥ it) or `<key>_ceiling`
+/// (≤ it), the same pair `failed_floors` judges.
+fn bound_of(r: &SuiteResult, k: &str) -> Option<(f64, bool)> {
+    let get = |suffix: &str| {
+        r.summary
+            .get(&format!("{k}_{suffix}"))
+            .and_then(Value::as_f64)
+    };
+    get("floor")
+        .map(|f| (f, true))
+        .or_else(|| get("ceiling").map(|c| (c, false)))
+}
+
+/// Whether `v` keeps its bound (NaN never does).
+fn bound_met(v: f64, (b, is_floor): (f64, bool)) -> bool {
+    v.is_finite() && if is_floor { v >= b } else { v <= b }
+}
+
+/// The summary entries that have a floor or a ceiling: (met, total).
 fn floors_met(r: &SuiteResult) -> (usize, usize) {
     let mut met = 0;
     let mut total = 0;
-    for (k, _) in summary_entries(r) {
-        if let Some(fl) = r.summary.get(&format!("{k}_floor")).and_then(Value::as_f64) {
+    for (k, v) in summary_entries(r) {
+        if let Some(bound) = bound_of(r, &k) {
             total += 1;
-            if r.summary
-                .get(&k)
-                .and_then(Value::as_f64)
-                .is_some_and(|v| v >= fl)
-            {
+            if bound_met(v, bound) {
                 met += 1;
             }
         }
@@ -391,11 +405,13 @@ fn floors_met(r: &SuiteResult) -> (usize, usize) {
     (met, total)
 }
 
-/// Numeric (or `null`) summary entries that are not floors.
+/// Numeric (or `null`) summary entries that are not bounds.
 fn summary_entries(r: &SuiteResult) -> Vec<(String, f64)> {
     r.summary
         .iter()
-        .filter(|(k, v)| !k.ends_with("_floor") && (v.is_number() || v.is_null()))
+        .filter(|(k, v)| {
+            !k.ends_with("_floor") && !k.ends_with("_ceiling") && (v.is_number() || v.is_null())
+        })
         .map(|(k, v)| (k.clone(), v.as_f64().unwrap_or(f64::NAN)))
         .collect()
 }
@@ -524,7 +540,7 @@ fn summary_table(r: &SuiteResult) -> String {
     }
     let errors = r.error_columns();
     let mut md =
-        String::from("| Summary | observed | expected | floor | |\n|---|---|---|---|---|\n");
+        String::from("| Summary | observed | expected | bound | |\n|---|---|---|---|---|\n");
     for (k, v) in entries {
         // `rate_u_l2_be` → `expected_slopes.u_l2_be`, else `expected_slopes.u_l2`.
         let expected = error_column_of_rate_key(&k, &errors)
@@ -536,16 +552,20 @@ fn summary_table(r: &SuiteResult) -> String {
                     .or_else(|| r.expected_slope(c))
             })
             .map_or(MISSING.to_string(), |s| format::sig(s, 3));
-        let floor = r.summary.get(&format!("{k}_floor")).and_then(Value::as_f64);
-        let status = match floor {
+        let bound = bound_of(r, &k);
+        let status = match bound {
             None => "",
-            Some(fl) if v.is_finite() && v >= fl => "✔",
+            Some(b) if bound_met(v, b) => "✔",
             Some(_) => "✘",
         };
         md.push_str(&format!(
             "| `{k}` | {} | {expected} | {} | {status} |\n",
             format::sig(v, 3),
-            floor.map_or(MISSING.to_string(), |f| format::sig(f, 3)),
+            bound.map_or(MISSING.to_string(), |(b, is_floor)| format!(
+                "{} {}",
+                if is_floor { "≥" } else { "≤" },
+                format::sig(b, 3)
+            )),
         ));
     }
     md.push('\n');
@@ -753,6 +773,10 @@ mod tests {
                              "faer_s": 0.0123 * l as f64, "umfpack_s": 0.5 * l as f64});
             r.rows.push(row.as_object().unwrap().clone());
         }
+        r.summary = json!({"max_rel_diff": 3.7e-15, "max_rel_diff_ceiling": 1e-10})
+            .as_object()
+            .unwrap()
+            .clone();
         r
     }
 
@@ -826,8 +850,10 @@ mod tests {
             "Exact u = curl ψ",
             "**mesh = distorted**",
             "| level | h | dofs | u_l2 | rate | p_l2 | rate | assemble_s | solve_s |",
-            "| `rate_p_l2_uniform` | 1.70 | 2.00 | 1.85 | ✘ |",
-            "| `rate_u_l2_uniform` | 3.00 | 3.00 | 2.85 | ✔ |",
+            "| `rate_p_l2_uniform` | 1.70 | 2.00 | ≥ 1.85 | ✘ |",
+            "| `rate_u_l2_uniform` | 3.00 | 3.00 | ≥ 2.85 | ✔ |",
+            "| `max_rel_diff` | 3.70e-15 | — | ≤ 1.00e-10 | ✔ |",
+            "✔ 1/1",
             "![MMS, Stokes: error against h](plots/mms-stokes-error-h.svg)",
             "plots/mms-stokes-error-time.svg",
             "Times are medians of 3 repeats",
