@@ -487,23 +487,20 @@ fn interval_table(r: &SuiteResult) -> String {
             iv[0].as_f64().unwrap_or(f64::NAN),
             iv[1].as_f64().unwrap_or(f64::NAN),
         );
-        let v = last.get(k).and_then(Value::as_f64).unwrap_or(f64::NAN);
-        let inside = if v >= lo && v <= hi { "✔" } else { "✘" };
-        md.push_str(&format!(
-            "| `{k}` | {} | [{}, {}] | {inside} |\n",
-            format::sig(v, 5),
-            format::sig(lo, 4),
-            format::sig(hi, 4)
-        ));
-        // the Δt → 0 extrapolation of the finest level, where the suite gives one
-        if let Some(v0) = r.summary.get(&format!("{k}_dt0")).and_then(Value::as_f64) {
-            let inside = if v0 >= lo && v0 <= hi { "✔" } else { "✘" };
-            md.push_str(&format!(
-                "| `{k}`, Δt → 0 | {} | [{}, {}] | {inside} |\n",
-                format::sig(v0, 5),
+        let line = |label: String, v: f64| {
+            let inside = if v >= lo && v <= hi { "✔" } else { "✘" };
+            format!(
+                "| {label} | {} | [{}, {}] | {inside} |\n",
+                format::sig(v, 5),
                 format::sig(lo, 4),
                 format::sig(hi, 4)
-            ));
+            )
+        };
+        let v = last.get(k).and_then(Value::as_f64).unwrap_or(f64::NAN);
+        md.push_str(&line(format!("`{k}`"), v));
+        // the Δt → 0 extrapolation of the finest level, where the suite gives one
+        if let Some(v0) = r.summary.get(&format!("{k}_dt0")).and_then(Value::as_f64) {
+            md.push_str(&line(format!("`{k}`, Δt → 0"), v0));
         }
     }
     md.push('\n');
