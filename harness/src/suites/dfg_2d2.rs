@@ -364,10 +364,10 @@ pub fn solve_level(cfg: &ShedConfig) -> Result<ShedValues, HarnessError> {
     })
 }
 
-/// The Δt → 0 value of a second-order quantity from its values at Δt and Δt/2:
-/// v(0) = v(Δt/2) + (v(Δt/2) − v(Δt))/3 (Richardson).
-fn richardson_dt0(at_dt: f64, at_half_dt: f64) -> f64 {
-    at_half_dt + (at_half_dt - at_dt) / 3.0
+/// The Δt → 0 value of a second-order quantity from its values at Δt and at Δt/r:
+/// v(0) = v(Δt/r) + (v(Δt/r) − v(Δt))/(r² − 1) (Richardson; r = 2 gives the familiar /3).
+fn richardson_dt0(at_dt: f64, at_small_dt: f64, r: f64) -> f64 {
+    at_small_dt + (at_small_dt - at_dt) / (r * r - 1.0)
 }
 
 fn interval(refv: &serde_json::Value, key: &str) -> [f64; 2] {
@@ -381,7 +381,8 @@ fn interval(refv: &serde_json::Value, key: &str) -> [f64; 2] {
 /// Runs each level with each time step of `dts` (largest first). With two or more steps the
 /// finest level's values are also extrapolated to Δt → 0 (`*_dt0` in the summary), by
 /// Richardson's rule for a second-order scheme from the two smallest steps; with three the
-/// observed order in Δt of C_L,max is reported too (`order_dt_cl_max`).
+/// observed order in Δt of C_L,max is reported too (`order_dt_cl_max`, exact for steps in a
+/// constant ratio).
 pub fn run(
     levels: Levels,
     dts: &[f64],
@@ -470,7 +471,7 @@ pub fn run(
                 .insert(format!("{k}_finest"), last[k].clone());
         }
     }
-    // Δt → 0 on the finest level: CN's error is c Δt², so v(0) ≈ v(Δt/2) + (v(Δt/2) − v(Δt))/3
+    // Δt → 0 on the finest level from its two smallest steps: CN's error is c Δt²
     let finest: Vec<&Row> = result
         .rows
         .iter()
@@ -478,16 +479,17 @@ pub fn run(
         .collect();
     if finest.len() >= 2 {
         let n = finest.len();
+        let dt_of = |i: usize| finest[i]["dt"].as_f64().unwrap_or(f64::NAN);
+        let r = dt_of(n - 2) / dt_of(n - 1);
         for k in ["cd_max", "cl_max", "strouhal"] {
             let v = |i: usize| finest[i][k].as_f64().unwrap_or(f64::NAN);
-            let ext = richardson_dt0(v(n - 2), v(n - 1));
+            let ext = richardson_dt0(v(n - 2), v(n - 1), r);
             result.summary.insert(format!("{k}_dt0"), json!(ext));
         }
         if n >= 3 {
             let v = |i: usize| finest[i]["cl_max"].as_f64().unwrap_or(f64::NAN);
             let ratio = (v(n - 3) - v(n - 2)) / (v(n - 2) - v(n - 1));
-            let h_ratio = finest[n - 3]["dt"].as_f64().unwrap_or(f64::NAN)
-                / finest[n - 2]["dt"].as_f64().unwrap_or(f64::NAN);
+            let h_ratio = dt_of(n - 3) / dt_of(n - 2);
             result.summary.insert(
                 "order_dt_cl_max".into(),
                 json!(ratio.abs().ln() / h_ratio.ln()),
@@ -564,9 +566,10 @@ mod tests {
 
     #[test]
     fn richardson_removes_the_second_order_term() {
-        // v(Δt) = 0.987 − 40 Δt²: exact at Δt → 0 from Δt = 0.01 and 0.005
+        // v(Δt) = 0.987 − 40 Δt²: exact at Δt → 0 from Δt = 0.01 and 0.005, or 0.004
         let v = |dt: f64| 0.987 - 40.0 * dt * dt;
-        assert!((richardson_dt0(v(0.01), v(0.005)) - 0.987).abs() < 1e-14);
+        assert!((richardson_dt0(v(0.01), v(0.005), 2.0) - 0.987).abs() < 1e-14);
+        assert!((richardson_dt0(v(0.01), v(0.004), 2.5) - 0.987).abs() < 1e-14);
     }
 
     #[test]
