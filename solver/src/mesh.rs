@@ -502,9 +502,27 @@ mod tests {
             let j = p[1].atan2(p[0]) / (2.0 * std::f64::consts::PI) * (8 * n) as f64;
             assert!((j - j.round()).abs() < 1e-11, "angle off the rays at {p:?}");
         }
-        // coarse cells without a curved edge keep the plain midpoint refinement
-        let square = QuadMesh::unit_square(1).refined(2);
-        assert_eq!(square.vertices, QuadMesh::unit_square(3).vertices);
+        // coarse cells without a curved edge keep the plain midpoint refinement: on the DFG
+        // channel, the vertices of fine cells far from the cylinder are those of `refine`
+        let channel = crate::geometries::dfg_channel().unwrap();
+        let (transfinite, plain) = (channel.refined(2), channel.refine().refine());
+        let dist = |v: usize| {
+            let (a, b) = (transfinite.vertices[v], plain.vertices[v]);
+            (a[0] - b[0]).hypot(a[1] - b[1])
+        };
+        let mut moved = 0;
+        for (f, cell) in transfinite.cells.iter().enumerate() {
+            let c = f >> 4;
+            if (0..4).any(|k| channel.edge_is_curved(c, k)) {
+                moved += cell.iter().filter(|&&v| dist(v) > 1e-12).count();
+            } else {
+                for &v in cell {
+                    assert!(dist(v) < 1e-15, "vertex {v} of straight cell {f} moved");
+                }
+            }
+        }
+        // … and inside the ring cells the transfinite map does move nodes
+        assert!(moved > 0);
     }
 
     #[test]

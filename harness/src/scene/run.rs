@@ -517,6 +517,56 @@ fn close_series(series: &TimeSeries, failure: Option<&str>) -> Result<(), RunErr
     )
 }
 
+/// Newton's work and the time reached, as the summary of a run reports them.
+struct RunCounters {
+    steps: usize,
+    newton_iterations: usize,
+    assemble_s: f64,
+    factor_s: f64,
+    solve_s: f64,
+    t: f64,
+}
+
+impl RunCounters {
+    fn of(state: &eulerfsi::unsteady::UnsteadyState) -> Self {
+        Self {
+            steps: state.steps,
+            newton_iterations: state.newton_iterations,
+            assemble_s: state.assemble_s,
+            factor_s: state.factor_s,
+            solve_s: state.solve_s,
+            t: state.t,
+        }
+    }
+}
+
+/// The last act of every run: the series closed (complete or failed) and the summary.
+fn conclude(
+    series: &TimeSeries,
+    outputs: &Outputs,
+    failure: Option<String>,
+    ndof: usize,
+    counters: RunCounters,
+    start: Instant,
+) -> Result<RunSummary, RunError> {
+    close_series(series, failure.as_deref())?;
+    Ok(RunSummary {
+        ndof,
+        steps: counters.steps,
+        newton_iterations: counters.newton_iterations,
+        assemble_s: counters.assemble_s,
+        factor_s: counters.factor_s,
+        solve_s: counters.solve_s,
+        t: counters.t,
+        wall_s: start.elapsed().as_secs_f64(),
+        last: series.last(),
+        failure,
+        pvd: outputs.pvd.as_ref().map(|p| p.path().to_path_buf()),
+        csv: series.csv_path.clone(),
+        json: series.json_path.clone(),
+    })
+}
+
 /// Runs `scene` at its level (after overrides), writing into `opts.out`.
 pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
     if let Some(model) = &scene.elastic {
@@ -591,22 +641,15 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
             outputs.vtk(&disc.assembler, &x, 0.0)?;
         }
         pb.finish_and_clear();
-        close_series(&series, failure.as_deref())?;
-        return Ok(RunSummary {
-            ndof,
+        let counters = RunCounters {
             steps: 0,
             newton_iterations: iterations,
             assemble_s: rep.assemble_s + disc.setup_s,
             factor_s: rep.factor_s,
             solve_s: rep.solve_s,
             t: 0.0,
-            wall_s: start.elapsed().as_secs_f64(),
-            last: series.last(),
-            failure,
-            pvd: outputs.pvd.as_ref().map(|p| p.path().to_path_buf()),
-            csv: series.csv_path.clone(),
-            json: series.json_path.clone(),
-        });
+        };
+        return conclude(&series, &outputs, failure, ndof, counters, start);
     };
 
     let flow = UnsteadyFlow {
@@ -637,38 +680,14 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
     let mut series = TimeSeries::create(&opts.out, scene, ndof)?;
     let mut solver = make_solver(&f.newton.linear_solver, state.dofs())?;
     let steady_kernel = steady.kernel();
-    let finish = |series: &TimeSeries,
-                  failure: Option<String>,
-                  state: &eulerfsi::unsteady::UnsteadyState| {
-        close_series(series, failure.as_deref())?;
-        Ok::<_, RunError>(RunSummary {
-            ndof,
-            steps: state.steps,
-            newton_iterations: state.newton_iterations,
-            assemble_s: state.assemble_s,
-            factor_s: state.factor_s,
-            solve_s: state.solve_s,
-            t: state.t,
-            wall_s: start.elapsed().as_secs_f64(),
-            last: series.last(),
-            failure,
-            pvd: None,
-            csv: series.csv_path.clone(),
-            json: series.json_path.clone(),
-        })
-    };
     if scene.initial.is_steady() {
         pb.set_message("steady initial state");
         let (disc, mut x) = steady.discretise(&mesh).map_err(HarnessError::from)?;
         if let Err(e) = steady.solve_on(&disc, &mut x, solver.as_mut()) {
             pb.finish_and_clear();
-            let mut s = finish(
-                &series,
-                Some(format!("the steady initial state could not be solved: {e}")),
-                &state,
-            )?;
-            s.pvd = outputs.pvd.as_ref().map(|p| p.path().to_path_buf());
-            return Ok(s);
+            let failure = format!("the steady initial state could not be solved: {e}");
+            let counters = RunCounters::of(&state);
+            return conclude(&series, &outputs, Some(failure), ndof, counters, start);
         }
         // same mesh and fields: the same dof numbering
         state.x.copy_from_slice(&x);
@@ -751,9 +770,8 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
         outputs.vtk(&state.assembler, &state.x, state.t)?;
     }
     pb.finish_and_clear();
-    let mut s = finish(&series, failure, &state)?;
-    s.pvd = outputs.pvd.as_ref().map(|p| p.path().to_path_buf());
-    Ok(s)
+    let counters = RunCounters::of(&state);
+    conclude(&series, &outputs, failure, ndof, counters, start)
 }
 
 impl InitialState {

@@ -19,8 +19,8 @@ use eulerfsi::fluid_solid::{FluidSolidFlow, FluidSolidState};
 use eulerfsi::mesh::QuadMesh;
 
 use super::{
-    boundary_data, close_series, io_error, newton_settings, progress_bar, unsteady_bcs,
-    OutputSchedule, Outputs, RunError, RunOptions, RunSummary, TimeSeries,
+    boundary_data, conclude, io_error, newton_settings, progress_bar, unsteady_bcs, OutputSchedule,
+    Outputs, RunCounters, RunError, RunOptions, RunSummary, TimeSeries,
 };
 use crate::scene::{Diagnostic, ElasticModel, Scene};
 use crate::suites::area_table::shape_sample;
@@ -160,20 +160,13 @@ pub(super) fn run(
         outputs.vtk_with(state.dofs(), &state.x, Some(state.phi()), state.t)?;
     }
     pb.finish_and_clear();
-    close_series(&series, failure.as_deref())?;
-    Ok(RunSummary {
-        ndof,
+    let counters = RunCounters {
         steps: state.steps,
         newton_iterations: state.newton_iterations,
         assemble_s: state.assemble_s,
         factor_s: state.factor_s,
         solve_s: state.solve_s,
         t: state.t,
-        wall_s: start.elapsed().as_secs_f64(),
-        last: series.last(),
-        failure,
-        pvd: outputs.pvd.as_ref().map(|p| p.path().to_path_buf()),
-        csv: series.csv_path.clone(),
-        json: series.json_path.clone(),
-    })
+    };
+    conclude(&series, &outputs, failure, ndof, counters, start)
 }
