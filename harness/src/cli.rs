@@ -1,34 +1,32 @@
-//! The commands of the `eulerfsi` binary, kept in the library so tests can call them.
+//! The commands of the `eulerfsi` binary, kept in the library so tests can call them. The
+//! command lines are parsed here into the harness' own options ([`SuiteOptions`],
+//! [`ReportRequest`]); the suites and the report never see them.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use crate::results::SuiteResult;
-use crate::suites::mms::{self, FlowKind, MmsConfig};
-use crate::suites::{lu_crosscheck, Levels};
+use eulerfsi::fem::element::PressureBasis;
+use eulerfsi::flow::navier_stokes::ViscousForm;
+use eulerfsi::solid::elastic::StressForm;
+use eulerfsi::solid::level_set::Stabilisation;
+use eulerfsi::time::scheme::TimeScheme;
+
+use crate::common::Levels;
+use crate::report::runner::{ReportRequest, COMMITTED};
+use crate::results::{failed_floors, text_table, SuiteResult};
+use crate::setups::unit_square::MeshKind;
+use crate::suites::lu_crosscheck;
+use crate::suites::{self, ElasticOptions, Profile, ReportPlan, SuiteOptions};
 
 pub type CliResult = Result<ExitCode, Box<dyn std::error::Error>>;
-
-/// The suites `eulerfsi verify` knows.
-pub const SUITES: [&str; 10] = [
-    "mms-stokes",
-    "mms-ns",
-    "lu-crosscheck",
-    "theta-order",
-    "dfg-2d1",
-    "jacobian-check",
-    "levelset-area",
-    "area-table",
-    "shear-sweeps",
-    "dfg-2d2",
-];
 
 /// `eulerfsi verify`: run one verification suite and print its table.
 #[derive(clap::Args, Debug, Clone)]
 pub struct VerifyArgs {
-    /// Suite name (see `SUITES`: mms-stokes, mms-ns, lu-crosscheck, theta-order, dfg-2d1,
-    /// dfg-2d2, jacobian-check, levelset-area, area-table, shear-sweeps).
+    /// Suite name (`eulerfsi suites` lists them: mms-stokes, mms-ns, lu-crosscheck,
+    /// theta-order, dfg-2d1, dfg-2d2, jacobian-check, rest-state, levelset-area, area-table,
+    /// shear-sweeps).
     pub suite: String,
     /// Refinement levels, `A..B` inclusive.
     #[arg(long)]
@@ -39,14 +37,22 @@ pub struct VerifyArgs {
     /// Timing repeats per level (median and spread are reported).
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
-    /// Linear solver: faer (METIS ordering), faer-colamd, faer-metis, umfpack (with the
-    /// feature), `+sc` for static
-    /// condensation.
+    /// Linear solver: faer (nested dissection of the mesh), faer-colamd, faer-metis (METIS
+    /// on AᵀA), umfpack (with the feature), `+sc` for static condensation.
     #[arg(long, default_value = "faer+sc")]
     pub solver: String,
     /// Gauss points per direction in assembly.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = eulerfsi::flow::navier_stokes::GAUSS_POINTS)]
     pub quadrature: usize,
+    /// Meshes of the MMS suites, comma-separated from uniform, distorted, trapezoid
+    /// (default: all three).
+    #[arg(long, value_delimiter = ',')]
+    pub mesh: Vec<MeshKind>,
+    /// P1disc pressure bases of the MMS suites, comma-separated from non-parametric (SPEC
+    /// §2, the default) and mapped (for comparison: it loses the optimal rate on the
+    /// trapezoid mesh), e.g. `--mesh trapezoid --pressure-basis non-parametric,mapped`.
+    #[arg(long, value_delimiter = ',')]
+    pub pressure_basis: Vec<PressureBasis>,
     /// Print Newton residuals and per-level lines.
     #[arg(short, long)]
     pub verbose: bool,
@@ -54,117 +60,186 @@ pub struct VerifyArgs {
     /// thesis, thesis-sharp, blended.
     #[arg(long, value_delimiter = ',')]
     pub formulation: Vec<String>,
-    /// Time steps of the unsteady suites (dfg-2d2), comma-separated: each level is run with
-    /// each, and two or more give the Δt → 0 extrapolation.
+    /// Time steps of the unsteady suites (dfg-2d2, area-table), comma-separated: each level
+    /// is run with each, and two or more give the Δt → 0 extrapolation.
     #[arg(long, value_delimiter = ',')]
     pub dt: Vec<f64>,
     /// Newton keeps the factorisation while ‖R‖ contracts by this factor per step (dfg-2d1,
     /// dfg-2d2); 0 = exact Newton. Default: the suite's own.
     #[arg(long)]
     pub jacobian_reuse: Option<f64>,
+    /// Krylov acceleration (dfg-2d1, dfg-2d2): Newton steps solve the current Jacobian by
+    /// FGMRES preconditioned by the kept factorisation, at most this many iterations before a
+    /// refactorisation. With `--jacobian-reuse ρ > 0` chord steps come first.
+    #[arg(long)]
+    pub krylov: Option<usize>,
+    /// Elastic suites (area-table, shear-sweeps, rest-state): the fluid relaxation time of
+    /// `blended`, a positive number or `none` (default: the suite's).
+    #[arg(long)]
+    pub relax_time: Option<String>,
+    /// Elastic suites: how the solid stress enters the momentum equation, `deviatoric`
+    /// (default) or `full` (the thesis' G·B, kept to show its spurious motion at rest).
+    #[arg(long)]
+    pub stress: Option<String>,
+    /// Elastic suites: stabilisation of the B equation, `galerkin` (default), `supg` or
+    /// `streamline-diffusion`, with `--b-delta` (default 1).
+    #[arg(long)]
+    pub b_stabilisation: Option<String>,
+    #[arg(long)]
+    pub b_delta: Option<f64>,
+    /// Elastic suites: the viscous form, `symmetric` (default: do-nothing is σn = 0) or
+    /// `gradient`.
+    #[arg(long)]
+    pub viscous: Option<String>,
+    /// Elastic suites: end time of each run (area-table default 12).
+    #[arg(long)]
+    pub t_end: Option<f64>,
+    /// Elastic suites: Newton's absolute tolerance on ‖R‖₂ (default 1e-9).
+    #[arg(long)]
+    pub newton_tol: Option<f64>,
+    /// Elastic suites: the time scheme, `cn` (default, the thesis'), `be` or `fs`.
+    #[arg(long)]
+    pub scheme: Option<String>,
     /// Coarse mesh of the DFG suites, `key=value,…` from per-side, layers, grading,
     /// left-cols, rows-below, rows-above, growth, max-dx (keys not given keep the default,
-    /// `eulerfsi::geometries::DfgChannelMesh`).
+    /// `eulerfsi::fem::coarse_meshes::DfgChannelMesh`).
     #[arg(long)]
-    pub dfg_mesh: Option<eulerfsi::geometries::DfgChannelMesh>,
+    pub dfg_mesh: Option<eulerfsi::fem::coarse_meshes::DfgChannelMesh>,
 }
 
-/// Runs one suite by name with its defaults where `levels` is None.
-pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::Error>> {
-    let mms_cfg = |kind| {
-        let mut c = MmsConfig::new(kind);
-        if let Some(l) = args.levels {
-            c.levels = l;
-        }
-        c.repeats = args.repeats;
-        c.solver = args.solver.clone();
-        c.quadrature = args.quadrature;
-        c.verbose = args.verbose;
-        c
-    };
-    let result = match args.suite.as_str() {
-        "mms-stokes" => mms::run(&mms_cfg(FlowKind::Stokes))?,
-        "mms-ns" => mms::run(&mms_cfg(FlowKind::NavierStokes))?,
-        "lu-crosscheck" => {
-            let levels = args.levels.unwrap_or(Levels { first: 3, last: 6 });
-            lu_crosscheck::run(levels, args.verbose)?
-        }
-        "dfg-2d1" => {
-            let levels = args.levels.unwrap_or(Levels { first: 1, last: 3 });
-            let cfg = crate::suites::dfg::Dfg1Config {
-                solver: args.solver.clone(),
-                reuse: match args.jacobian_reuse {
-                    Some(r) if r > 0.0 => Some(r),
-                    Some(_) => None,
-                    None => crate::suites::dfg::Dfg1Config::default().reuse,
-                },
-                quadrature: args.quadrature,
-                verbose: args.verbose,
-                mesh: args.dfg_mesh.clone().unwrap_or_default(),
-            };
-            crate::suites::dfg::run(levels, &cfg)?
-        }
-        "dfg-2d2" => {
-            let levels = args.levels.unwrap_or(Levels { first: 2, last: 2 });
-            let reuse = match args.jacobian_reuse {
-                Some(r) if r > 0.0 => Some(r),
-                Some(_) => None,
-                None => Some(0.5),
-            };
-            let dts = if args.dt.is_empty() {
-                vec![crate::suites::dfg_2d2::DEFAULT_DT]
-            } else {
-                args.dt.clone()
-            };
-            let mesh = args.dfg_mesh.clone().unwrap_or_default();
-            crate::suites::dfg_2d2::run(levels, &dts, &mesh, &args.solver, reuse, args.verbose)?
-        }
-        "area-table" => {
-            let cfg = crate::suites::area_table::AreaTableConfig {
-                levels: args.levels.unwrap_or(Levels { first: 3, last: 5 }),
-                solver: args.solver.clone(),
-                verbose: args.verbose,
-                jacobian_reuse: args.jacobian_reuse.unwrap_or(
-                    crate::suites::area_table::AreaTableConfig::default().jacobian_reuse,
-                ),
-                ..Default::default()
-            };
-            let cfg = if args.formulation.is_empty() {
-                cfg
-            } else {
-                crate::suites::area_table::AreaTableConfig {
-                    formulations: args.formulation.clone(),
-                    ..cfg
-                }
-            };
-            crate::suites::area_table::run(&cfg)?
-        }
-        "shear-sweeps" => crate::suites::area_table::run_sweeps(
-            args.levels.map(|l| l.last).unwrap_or(4),
-            args.formulation.first().map_or("thesis", |f| f.as_str()),
-            &args.solver,
-            args.verbose,
-        )?,
-        "levelset-area" => {
-            let levels = args.levels.unwrap_or(Levels { first: 3, last: 6 });
-            crate::suites::level_set::run(levels, &args.solver, args.verbose)?
-        }
-        "theta-order" => {
-            let mut c = crate::suites::theta_order::ThetaOrderConfig::default();
-            if let Some(l) = args.levels {
-                c.level = l.last;
+impl VerifyArgs {
+    /// The options of the run; a bad value is an error naming its option.
+    pub fn options(&self) -> Result<SuiteOptions, String> {
+        Ok(SuiteOptions {
+            levels: self.levels,
+            repeats: self.repeats,
+            solver: self.solver.clone(),
+            quadrature: self.quadrature,
+            meshes: self.mesh.clone(),
+            pressure_bases: self.pressure_basis.clone(),
+            verbose: self.verbose,
+            formulations: self.formulation.clone(),
+            dts: self.dt.clone(),
+            jacobian_reuse: self.jacobian_reuse,
+            krylov: self.krylov,
+            elastic: self.elastic()?,
+            dfg_mesh: self.dfg_mesh.clone(),
+        })
+    }
+
+    /// The elastic model's options (every option not given keeps the scene's default,
+    /// SPEC §4).
+    fn elastic(&self) -> Result<ElasticOptions, String> {
+        let mut e = ElasticOptions::default();
+        if let Some(t) = self.t_end {
+            if !(t > 0.0 && t.is_finite()) {
+                return Err(format!("--t-end: must be a positive time, got {t}"));
             }
-            c.solver = args.solver.clone();
-            crate::suites::theta_order::run(&c)?
+            e.t_end = Some(t);
         }
-        "jacobian-check" => {
-            crate::suites::jacobian_check::run(args.levels.map(|l| l.last).unwrap_or(2))?
+        if let Some(tol) = self.newton_tol {
+            if !(tol > 0.0 && tol.is_finite()) {
+                return Err(format!("--newton-tol: must be positive, got {tol}"));
+            }
+            e.newton_tol = Some(tol);
         }
-        other => {
-            return Err(format!("unknown suite `{other}`; available: {}", SUITES.join(", ")).into())
+        if let Some(name) = &self.scheme {
+            e.scheme = Some(match name.as_str() {
+                "cn" => TimeScheme::CrankNicolson,
+                "be" => TimeScheme::BackwardEuler,
+                "fs" => TimeScheme::FractionalStep,
+                other => {
+                    return Err(format!(
+                        "--scheme: expected `cn`, `be` or `fs`, got `{other}`"
+                    ))
+                }
+            });
         }
-    };
-    Ok(result)
+        if let Some(r) = &self.relax_time {
+            e.relax_time = Some(match r.as_str() {
+                "none" => None,
+                text => match text.parse::<f64>() {
+                    Ok(t) if t > 0.0 && t.is_finite() => Some(t),
+                    _ => {
+                        return Err(format!(
+                            "--relax-time: expected a positive time or `none`, got `{text}`"
+                        ))
+                    }
+                },
+            });
+        }
+        if let Some(s) = &self.stress {
+            e.stress_form = Some(match s.as_str() {
+                "deviatoric" => StressForm::Deviatoric,
+                "full" => StressForm::Full,
+                other => {
+                    return Err(format!(
+                        "--stress: expected `deviatoric` or `full`, got `{other}`"
+                    ))
+                }
+            });
+        }
+        if let Some(v) = &self.viscous {
+            e.viscous = Some(match v.as_str() {
+                "symmetric" => ViscousForm::Symmetric,
+                "gradient" => ViscousForm::Gradient,
+                other => {
+                    return Err(format!(
+                        "--viscous: expected `symmetric` or `gradient`, got `{other}`"
+                    ))
+                }
+            });
+        }
+        let delta = self.b_delta.unwrap_or(1.0);
+        if !(delta > 0.0 && delta.is_finite()) {
+            return Err(format!("--b-delta: must be positive, got {delta}"));
+        }
+        if let Some(b) = &self.b_stabilisation {
+            e.b_stabilisation = Some(match b.as_str() {
+                "galerkin" => Stabilisation::Galerkin,
+                "supg" => Stabilisation::Supg { delta },
+                "streamline-diffusion" => Stabilisation::StreamlineDiffusion { delta },
+                other => {
+                    return Err(format!(
+                        "--b-stabilisation: expected `galerkin`, `supg` or `streamline-diffusion`, got `{other}`"
+                    ))
+                }
+            });
+        } else if self.b_delta.is_some() {
+            return Err(
+                "--b-delta: only with --b-stabilisation supg or streamline-diffusion".into(),
+            );
+        }
+        Ok(e)
+    }
+}
+
+/// Runs one suite by name with its defaults where an option is not given.
+pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::Error>> {
+    crate::input::check_verify_args(&crate::input::VerifyChecks {
+        suite: &args.suite,
+        quadrature: args.quadrature,
+        jacobian_reuse: args.jacobian_reuse,
+        dt: &args.dt,
+        repeats: args.repeats,
+        levels: args.levels,
+        dfg_mesh: args.dfg_mesh.as_ref(),
+    })?;
+    let suite = suites::by_name(&args.suite).ok_or_else(|| {
+        format!(
+            "unknown suite `{}`; available: {}",
+            args.suite,
+            suites::names()
+        )
+    })?;
+    if !suite.takes_mesh_options() && (!args.mesh.is_empty() || !args.pressure_basis.is_empty()) {
+        return Err(format!(
+            "--mesh and --pressure-basis apply to mms-stokes and mms-ns only, not to `{}`",
+            args.suite
+        )
+        .into());
+    }
+    Ok(suite.run(&args.options()?)?)
 }
 
 pub fn verify(args: &VerifyArgs) -> CliResult {
@@ -174,13 +249,13 @@ pub fn verify(args: &VerifyArgs) -> CliResult {
         );
     }
     let result = run_suite(args)?;
-    print!("{}", crate::text_table(&result));
+    crate::output::print(&text_table(&result))?;
     if let Some(path) = &args.json {
         let mut f = std::fs::File::create(path)
             .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         f.write_all(result.to_json_pretty().as_bytes())?;
     }
-    let failures = crate::failed_floors(&result);
+    let failures = failed_floors(&result);
     if failures.is_empty() {
         Ok(ExitCode::SUCCESS)
     } else {
@@ -191,176 +266,63 @@ pub fn verify(args: &VerifyArgs) -> CliResult {
     }
 }
 
-/// The nightly job: every suite on its report levels, the report written to `out`, compared
-/// with the baseline (by default the results committed in `out/results`, read before they
-/// are overwritten). Exit code 1 when a floor fails or accuracy regressed against the
-/// baseline; the report is written either way.
-pub fn report(opts: &ReportArgs) -> CliResult {
-    let baseline_path = opts
-        .baseline
-        .clone()
-        .unwrap_or_else(|| opts.out.join("results"));
-    let baseline = if baseline_path.exists() {
-        Some(crate::compare::load_results(&baseline_path)?)
-    } else {
-        eprintln!(
-            "note: no baseline at {}; the report will not compare",
-            baseline_path.display()
-        );
-        None
-    };
-    let mut results = Vec::new();
-    let runs: Vec<(&str, Levels)> = vec![
-        (
-            "mms-stokes",
-            Levels {
-                first: 2,
-                last: opts.max_level,
-            },
-        ),
-        (
-            "mms-ns",
-            Levels {
-                first: 2,
-                last: opts.max_level,
-            },
-        ),
-        // UMFPACK (default control) loses accuracy on the level-7 Jacobian (rcond ~1e-20,
-        // residual ~1e-2 where faer's is ~1e-13): the cross-check stops at level 6.
-        (
-            "lu-crosscheck",
-            Levels {
-                first: 3.min(opts.max_level),
-                last: opts.max_level.min(6),
-            },
-        ),
-        ("theta-order", Levels { first: 2, last: 2 }),
-        (
-            "dfg-2d1",
-            Levels {
-                first: 1,
-                last: opts.max_level.min(4),
-            },
-        ),
-        // level 2 with three time steps (dfg_2d2::REPORT_DTS, about 8 minutes); the finer
-        // levels are `verify dfg-2d2 --levels 3..4`
-        ("dfg-2d2", Levels { first: 2, last: 2 }),
-        // the elastic particle (issue #4): Jacobian check on a small mesh, the area table
-        // against thesis Table 4.1, and the sweeps at maximum stretch
-        ("jacobian-check", Levels { first: 2, last: 2 }),
-        ("levelset-area", Levels { first: 3, last: 6 }),
-        (
-            "area-table",
-            Levels {
-                first: 3,
-                last: opts.area_max_level.max(3),
-            },
-        ),
-        ("shear-sweeps", Levels { first: 4, last: 4 }),
-    ];
-    if let Some(dir) = &opts.from {
-        // re-render stored results (e.g. to merge heavy runs done since) without running
-        results = crate::compare::load_results(dir)?;
-    }
-    for (suite, levels) in runs.into_iter().filter(|_| opts.from.is_none()) {
-        eprintln!(
-            "running {suite} on levels {}..{}",
-            levels.first, levels.last
-        );
-        let r = run_suite(&VerifyArgs {
-            suite: suite.to_string(),
-            levels: Some(levels),
-            json: None,
-            repeats: opts.repeats,
-            solver: opts.solver.clone(),
-            quadrature: 3,
-            verbose: opts.verbose,
-            formulation: Vec::new(),
-            dt: if suite == "dfg-2d2" {
-                crate::suites::dfg_2d2::REPORT_DTS.to_vec()
-            } else {
-                Vec::new()
-            },
-            jacobian_reuse: None,
-            dfg_mesh: None,
-        })?;
-        if suite == "mms-stokes" {
-            let speed = crate::suites::speed_against_ngsolve(&r)?;
-            results.push(r);
-            if !speed.rows.is_empty() {
-                results.push(speed);
-            }
-        } else {
-            results.push(r);
-        }
-    }
-    for path in &opts.with {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("--with {}: cannot read: {e}", path.display()))?;
-        let other = SuiteResult::from_json(&text)
-            .map_err(|e| format!("--with {}: not a suite result: {e}", path.display()))?;
-        match results.iter_mut().find(|r| r.suite == other.suite) {
-            Some(r) if r.suite == "area-table" => crate::suites::area_table::merge(r, &other),
-            Some(_) => {
-                return Err(format!(
-                    "--with {}: suite `{}` was run by this report already; only area-table \
-                     results are merged",
-                    path.display(),
-                    other.suite
-                )
-                .into())
-            }
-            None => results.push(other),
-        }
-    }
-    let mut info = crate::report::RunInfo::collect()
-        .with_note(format!(
-            "Linear solver of the MMS suites: `{}`, one thread.",
-            opts.solver
-        ))
-        .with_note(format!("UMFPACK's BLAS: {}.", lu_crosscheck::blas_note()));
-    if !lu_crosscheck::umfpack_built() {
-        info = info.with_note("UMFPACK is not built in this binary: the LU cross-check shows faer alone (build with `--features umfpack`).");
-    }
-    crate::report::write_report(&results, baseline.as_deref(), &opts.out, &info)
-        .map_err(|e| format!("cannot write the report to {}: {e}", opts.out.display()))?;
-    eprintln!("report written to {}", opts.out.join("README.md").display());
-    let mut failed = results
+/// `eulerfsi suites`: every suite with what it checks and its report levels.
+pub fn list_suites() -> CliResult {
+    let width = suites::ALL
         .iter()
-        .flat_map(crate::failed_floors)
-        .collect::<Vec<_>>();
-    if let Some(base) = &baseline {
-        let cmp = crate::compare::compare(base, &results, &crate::compare::Tolerances::default());
-        failed.extend(cmp.regressions().iter().map(|r| format!("regression: {r}")));
+        .map(|s| s.name().len())
+        .max()
+        .unwrap_or(0);
+    use std::fmt::Write as _;
+    let mut text = String::new();
+    for s in suites::ALL {
+        let _ = writeln!(text, "{:<width$}  {}", s.name(), s.description());
+        for p in Profile::ALL {
+            let runs: Vec<String> = s
+                .runs(&ReportPlan::new(p))
+                .iter()
+                .map(crate::report::runner::describe)
+                .collect();
+            let _ = writeln!(
+                text,
+                "{:<width$}    {:<8} {}",
+                "",
+                p.name(),
+                runs.join("; ")
+            );
+        }
     }
-    for f in &failed {
-        eprintln!("FAILED: {f}");
-    }
-    Ok(if failed.is_empty() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    })
+    text.push_str("\nrun one with `eulerfsi verify NAME` (options: `eulerfsi verify --help`)\n");
+    crate::output::print(&text)?;
+    Ok(ExitCode::SUCCESS)
 }
 
-/// `eulerfsi report`: run all suites and write the report (Markdown + SVG + JSON).
+/// `eulerfsi report`: run a profile and write the report (Markdown + SVG + JSON).
 #[derive(clap::Args, Debug, Clone)]
 pub struct ReportArgs {
-    #[arg(long, default_value = "reports")]
-    pub out: PathBuf,
+    /// `quick`: every suite on low levels, minutes, written to target/report; `nightly`:
+    /// the full set, hours, written over the committed reports/ (`eulerfsi suites` shows
+    /// the levels of each).
+    #[arg(long, default_value = "quick")]
+    pub profile: Profile,
+    /// The report directory (default: target/report for quick, reports for nightly).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
     /// Baseline to compare against (report directory or JSON); default: the committed
-    /// results in OUT/results, read before they are overwritten.
+    /// results in reports/results, read before a nightly report overwrites them.
     #[arg(long)]
     pub baseline: Option<PathBuf>,
-    /// Finest level of the MMS suites.
-    #[arg(long, default_value_t = 7)]
-    pub max_level: usize,
+    /// Finest level of the MMS suites (also caps lu-crosscheck at 6 and dfg-2d1 at the
+    /// profile's finest); default: the profile's (quick 4, nightly 7).
+    #[arg(long)]
+    pub max_level: Option<usize>,
     /// Finest level of the cylinder-shear area table (level 6 is the thesis' finest and
-    /// takes the longest part of the report).
-    #[arg(long, default_value_t = 6)]
-    pub area_max_level: usize,
+    /// takes the longest part of the nightly report); default: the profile's (quick 3,
+    /// nightly 6).
+    #[arg(long)]
+    pub area_max_level: Option<usize>,
     /// Suite results run separately (`eulerfsi verify … --json FILE`) to include: an
-    /// `area-table` result is merged into this run's area table (e.g. level 6, which takes
+    /// `area-table` (or MMS) result is merged into this run's (e.g. level 6, which takes
     /// longest); any other suite is added as its own section.
     #[arg(long = "with")]
     pub with: Vec<PathBuf>,
@@ -368,17 +330,86 @@ pub struct ReportArgs {
     /// JSON file), merged with `--with`.
     #[arg(long)]
     pub from: Option<PathBuf>,
-    #[arg(long, default_value_t = 3)]
-    pub repeats: usize,
-    /// Linear solver of the MMS suites.
+    /// Run only these suites, comma-separated (default: all).
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
+    /// Timing repeats per level; default: the profile's (quick 1, nightly 3).
+    #[arg(long)]
+    pub repeats: Option<usize>,
+    /// Linear solver of the suites.
     #[arg(long, default_value = "faer+sc")]
     pub solver: String,
     #[arg(short, long)]
     pub verbose: bool,
 }
 
+impl ReportArgs {
+    /// The request: the profile's plan with the options given on top.
+    pub fn request(&self) -> ReportRequest {
+        let mut plan = ReportPlan::new(self.profile);
+        if let Some(l) = self.max_level {
+            plan.max_level = l;
+        }
+        if let Some(l) = self.area_max_level {
+            plan.area_max_level = l;
+        }
+        if let Some(r) = self.repeats {
+            plan.repeats = r;
+        }
+        plan.solver = self.solver.clone();
+        plan.verbose = self.verbose;
+        let mut notes = vec![
+            format!(
+                "Linear solver of the MMS suites: `{}`, one thread.",
+                self.solver
+            ),
+            format!("UMFPACK's BLAS: {}.", lu_crosscheck::blas_note()),
+        ];
+        if !lu_crosscheck::umfpack_built() {
+            notes.push("UMFPACK is not built in this binary: the LU cross-check shows faer alone (build with `--features umfpack`).".into());
+        }
+        ReportRequest {
+            out: self
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(self.profile.default_out())),
+            baseline: self.baseline.clone(),
+            from: self.from.clone(),
+            with: self.with.clone(),
+            only: self.only.clone(),
+            notes,
+            plan,
+        }
+    }
+}
+
+/// A profile's run: every suite on the profile's levels, the report written, compared with
+/// the baseline (by default the committed `reports/results`, read before a nightly report
+/// overwrites them). Exit code 1 when a floor fails or accuracy regressed against the
+/// baseline; the report is written either way.
+pub fn report(args: &ReportArgs) -> CliResult {
+    let request = args.request();
+    if request.baseline.is_none() && request.out != Path::new(COMMITTED) {
+        eprintln!(
+            "{} profile: the report goes to {} and is compared with the committed {COMMITTED}/",
+            request.plan.profile,
+            request.out.display()
+        );
+    }
+    let outcome = crate::report::runner::run(&request)?;
+    for f in &outcome.failures {
+        eprintln!("FAILED: {f}");
+    }
+    Ok(if outcome.failures.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
 /// `eulerfsi compare BASE NEW`: the table of changes; exit 1 on an accuracy regression.
 pub fn compare(base: &Path, new: &Path, tolerance: f64) -> CliResult {
+    crate::input::check_tolerance(tolerance)?;
     let b = crate::compare::load_results(base)?;
     let n = crate::compare::load_results(new)?;
     let tol = crate::compare::Tolerances {
@@ -386,8 +417,12 @@ pub fn compare(base: &Path, new: &Path, tolerance: f64) -> CliResult {
         ..Default::default()
     };
     let cmp = crate::compare::compare(&b, &n, &tol);
-    println!("# {} → {}\n", base.display(), new.display());
-    println!("{}", cmp.to_markdown());
+    crate::output::print(&format!(
+        "# {} → {}\n\n{}\n",
+        base.display(),
+        new.display(),
+        cmp.to_markdown()
+    ))?;
     if cmp.has_regression() {
         for r in cmp.regressions() {
             eprintln!("REGRESSION: {r}");
@@ -403,6 +438,7 @@ pub fn compare(base: &Path, new: &Path, tolerance: f64) -> CliResult {
 }
 
 pub fn export_matrix(level: usize, out: &Path, problem: &str) -> CliResult {
+    crate::input::check_export(level, problem)?;
     let a = match problem {
         "mms-ns" => lu_crosscheck::mms_jacobian(level)?.0,
         "cylinder-shear-thesis" => crate::suites::jacobian_check::deformed_jacobian(level, "thesis")?.jacobian,
@@ -437,11 +473,13 @@ pub const EXIT_RUN_FAILED: u8 = 3;
 pub fn list_scenes() -> CliResult {
     let rows = crate::scene::list_builtin();
     let width = rows.iter().map(|r| r.0.len()).max().unwrap_or(0);
+    let mut text = String::new();
     for (name, steady, level, description) in rows {
         let kind = if steady { "steady" } else { "unsteady" };
-        println!("{name:<width$}  {kind:<8}  level {level}  {description}");
+        text += &format!("{name:<width$}  {kind:<8}  level {level}  {description}\n");
     }
-    println!("\nrun one with `eulerfsi run NAME` (or a path to a scene file)");
+    text += "\nrun one with `eulerfsi run NAME` (or a path to a scene file)\n";
+    crate::output::print(&text)?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -473,6 +511,7 @@ pub fn run_scene(args: &RunArgs) -> CliResult {
         sets.push(format!("level={l}"));
     }
     let scene = crate::scene::resolve(&args.scene, &sets)?;
+    crate::output::catch_stop_signals()?;
     let out = args
         .out
         .clone()
@@ -492,13 +531,16 @@ pub fn run_scene(args: &RunArgs) -> CliResult {
         .map(|(c, v)| format!("{c} = {v:.6e}"))
         .collect();
     eprintln!(
-        "{}: level {}, {} dofs, {} steps, {} Newton iterations, t = {}, {:.2} s \
-         (assembly {:.2} s, factorisation {:.2} s, solves {:.2} s); last: {}",
+        "{}: level {}, {} dofs, {} steps, {} Newton iterations ({} factorisations, {} Krylov \
+         iterations), t = {}, {:.2} s (assembly {:.2} s, factorisation {:.2} s, solves {:.2} s); \
+         last: {}",
         scene.name,
         scene.level(),
         summary.ndof,
         summary.steps,
         summary.newton_iterations,
+        summary.factorisations,
+        summary.linear_iterations,
         summary.t,
         summary.wall_s,
         summary.assemble_s,
@@ -518,6 +560,11 @@ pub fn run_scene(args: &RunArgs) -> CliResult {
         summary.json.display()
     );
     match &summary.failure {
+        _ if summary.interrupted.is_some() => {
+            let signal = summary.interrupted.unwrap_or_default();
+            eprintln!("{}: interrupted by signal {signal}", scene.name);
+            Ok(ExitCode::from(crate::output::exit_code_of_signal(signal)))
+        }
         None => Ok(ExitCode::SUCCESS),
         Some(f) => {
             eprintln!("error: {}: {f}", scene.name);

@@ -70,6 +70,28 @@ impl SuiteResult {
         self.meta_str("group_column")
     }
 
+    /// `meta.variant_columns` as (column, default value), in the meta's order: columns that
+    /// name a variant of the method (`pressure_basis`, default `non-parametric`).
+    pub fn variant_columns(&self) -> Vec<(String, String)> {
+        let Some(map) = self.meta.get("variant_columns").and_then(Value::as_object) else {
+            return Vec::new();
+        };
+        map.iter().map(|(k, v)| (k.clone(), key_text(v))).collect()
+    }
+
+    /// The variant columns of `row` whose value is not their default, with that value
+    /// (`[("pressure_basis", "mapped")]`); empty for a row of the default method or one
+    /// without the columns (a run older than the columns).
+    pub fn row_variants(&self, row: &Row) -> Vec<(String, String)> {
+        self.variant_columns()
+            .into_iter()
+            .filter_map(|(c, default)| {
+                let v = key_text(row.get(&c)?);
+                (v != default).then_some((c, v))
+            })
+            .collect()
+    }
+
     /// `meta.expected_slopes` as (error column, slope), in the order of the error columns
     /// (then any others alphabetically).
     pub fn expected_slopes(&self) -> Vec<(String, f64)> {
@@ -121,7 +143,9 @@ impl SuiteResult {
     }
 
     /// The identity of row `index` across runs: `mesh=uniform, level=3`, or `#3` when the
-    /// suite declares no key columns.
+    /// suite declares no key columns; a row of a non-default variant has it appended
+    /// (`mesh=trapezoid, level=3, pressure_basis=mapped`), so rows of the default keep the
+    /// keys they had before the variant column existed.
     pub fn row_key(&self, index: usize, row: &Row) -> String {
         let keys = self.key_columns();
         if keys.is_empty() {
@@ -129,8 +153,35 @@ impl SuiteResult {
         }
         keys.iter()
             .map(|k| format!("{k}={}", row.get(k).map_or("?".to_string(), key_text)))
+            .chain(
+                self.row_variants(row)
+                    .into_iter()
+                    .map(|(c, v)| format!("{c}={v}")),
+            )
             .collect::<Vec<_>>()
             .join(", ")
+    }
+}
+
+impl SuiteResult {
+    /// Adds the rows of `other` (another run of the same suite): a row of `other` replaces
+    /// the one with the same key ([`SuiteResult::row_key`]), new keys are appended in
+    /// `other`'s order; `other`'s summary entries are added.
+    pub fn merge_rows_by_key(&mut self, other: &SuiteResult) {
+        for (i, row) in other.rows.iter().enumerate() {
+            let key = other.row_key(i, row);
+            let keep: Vec<bool> = self
+                .rows
+                .iter()
+                .enumerate()
+                .map(|(j, r)| self.row_key(j, r) != key)
+                .collect();
+            let mut keep = keep.into_iter();
+            self.rows.retain(|_| keep.next().unwrap_or(true));
+            self.rows.push(row.clone());
+        }
+        self.summary
+            .extend(other.summary.iter().map(|(k, v)| (k.clone(), v.clone())));
     }
 }
 
@@ -227,6 +278,18 @@ mod tests {
         assert_eq!(r.row_key(0, &r.rows[0]), "mesh=uniform, level=3");
         let r = result(json!({}), vec![json!({"a": 1.0})]);
         assert_eq!(r.row_key(4, &r.rows[0]), "#4");
+        // a variant column: the default (or its absence) leaves the key as it was
+        let r = result(
+            json!({"key_columns": ["mesh", "level"], "variant_columns": {"basis": "np"}}),
+            vec![
+                json!({"mesh": "t", "level": 3, "basis": "np"}),
+                json!({"mesh": "t", "level": 3, "basis": "mapped"}),
+                json!({"mesh": "t", "level": 3}),
+            ],
+        );
+        assert_eq!(r.row_key(0, &r.rows[0]), "mesh=t, level=3");
+        assert_eq!(r.row_key(1, &r.rows[1]), "mesh=t, level=3, basis=mapped");
+        assert_eq!(r.row_key(2, &r.rows[2]), "mesh=t, level=3");
         assert_eq!(key_text(&json!(3.0)), "3");
         assert_eq!(key_text(&json!(0.125)), "0.125");
     }

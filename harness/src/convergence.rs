@@ -10,12 +10,17 @@ use std::collections::BTreeMap;
 
 use crate::results::{num, Row, SuiteResult};
 
-/// The rows of one value of `meta.group_column` (or all rows), ordered coarse → fine by the
-/// h column (descending h); rows without a numeric h come last, in their original order.
+/// The rows of one value of `meta.group_column` and one variant (`meta.variant_columns`),
+/// or all rows, ordered coarse → fine by the h column (descending h); rows without a
+/// numeric h come last, in their original order.
 #[derive(Debug, Clone)]
 pub struct Group<'a> {
-    /// The value of the group column (`"distorted"`), `None` if the suite is not grouped.
+    /// The value of the group column (`"distorted"`), followed by `_<value>` of each
+    /// non-default variant (`"trapezoid_mapped"`); `None` if the suite is not grouped and
+    /// the rows are of the default variant.
     pub name: Option<String>,
+    /// The non-default variant columns of the group's rows with their values.
+    pub variants: Vec<(String, String)>,
     pub rows: Vec<&'a Row>,
 }
 
@@ -24,14 +29,25 @@ pub fn groups(result: &SuiteResult) -> Vec<Group<'_>> {
     let group_col = result.group_column();
     let mut out: Vec<Group<'_>> = Vec::new();
     for row in &result.rows {
-        let name = group_col.as_ref().map(|g| {
+        let variants = result.row_variants(row);
+        let base = group_col.as_ref().map(|g| {
             row.get(g)
                 .map_or("?".to_string(), crate::conventions::key_text)
         });
+        let name = if variants.is_empty() {
+            base
+        } else {
+            let v: Vec<&str> = variants.iter().map(|(_, v)| v.as_str()).collect();
+            Some(match base {
+                Some(b) => format!("{b}_{}", v.join("_")),
+                None => v.join("_"),
+            })
+        };
         match out.iter_mut().find(|g| g.name == name) {
             Some(g) => g.rows.push(row),
             None => out.push(Group {
                 name,
+                variants,
                 rows: vec![row],
             }),
         }
@@ -59,6 +75,23 @@ pub fn rate(e0: f64, e1: f64, h0: f64, h1: f64) -> Option<f64> {
     }
     let r = (e0 / e1).ln() / (h0 / h1).ln();
     r.is_finite().then_some(r)
+}
+
+/// The Δt → 0 value of a quantity computed with a second-order scheme at Δt and Δt/r:
+/// v(0) = v(Δt/r) + (v(Δt/r) − v(Δt))/(r² − 1) (Richardson; r = 2 gives the familiar /3).
+pub fn richardson_dt0(at_dt: f64, at_small_dt: f64, r: f64) -> f64 {
+    at_small_dt + (at_small_dt - at_dt) / (r * r - 1.0)
+}
+
+/// The observed order in Δt of a quantity from its values at three steps `dt` (any order,
+/// in a constant ratio): log|(v₀ − v₁)/(v₁ − v₂)| / log(Δt₀/Δt₁) for Δt₀ > Δt₁ > Δt₂. Exact
+/// for v(Δt) = v₀ + c Δt^p; `None` when the differences vanish or are not finite.
+pub fn observed_order_dt(values: [(f64, f64); 3]) -> Option<f64> {
+    let mut v = values;
+    v.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let ratio = (v[0].1 - v[1].1) / (v[1].1 - v[2].1);
+    let order = ratio.abs().ln() / (v[0].0 / v[1].0).ln();
+    order.is_finite().then_some(order)
 }
 
 /// The rate of `err` between each row and the previous one (`None` for the first row and
@@ -132,6 +165,25 @@ pub fn error_column_of_rate_key<'a>(key: &str, error_columns: &'a [String]) -> O
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn richardson_removes_the_second_order_term() {
+        // v(Δt) = 0.987 − 40 Δt²: exact at Δt → 0 from Δt = 0.01 and 0.005, or 0.004
+        let v = |dt: f64| 0.987 - 40.0 * dt * dt;
+        assert!((richardson_dt0(v(0.01), v(0.005), 2.0) - 0.987).abs() < 1e-14);
+        assert!((richardson_dt0(v(0.01), v(0.004), 2.5) - 0.987).abs() < 1e-14);
+    }
+
+    #[test]
+    fn observed_order_of_a_power_law() {
+        let v = |dt: f64| 0.18 + 3.0 * dt.powf(1.7);
+        let o = observed_order_dt([(0.05, v(0.05)), (0.1, v(0.1)), (0.025, v(0.025))]);
+        assert!((o.unwrap() - 1.7).abs() < 1e-12);
+        assert_eq!(
+            observed_order_dt([(0.1, 1.0), (0.05, 1.0), (0.025, 1.0)]),
+            None
+        );
+    }
     use serde_json::json;
 
     /// e = C·h^p on levels 2..6, two groups with different p, rows deliberately shuffled.
@@ -184,6 +236,30 @@ mod tests {
         let fin = finest_rates(&r);
         assert!((fin["rate_e_uniform"] - 3.0).abs() < 1e-10);
         assert!((fin["rate_e_distorted"] - 2.0).abs() < 1e-10);
+    }
+
+    #[test]
+    fn a_variant_column_makes_its_own_series() {
+        let mut r = synthetic();
+        r.meta
+            .insert("variant_columns".into(), json!({"basis": "np"}));
+        for level in [2, 3, 4] {
+            let h = 0.5f64.powi(level);
+            let row = json!({"mesh": "distorted", "basis": "mapped", "level": level, "h": h,
+                             "e": h});
+            r.rows.push(row.as_object().unwrap().clone());
+        }
+        let gs = groups(&r);
+        let names: Vec<&str> = gs.iter().filter_map(|g| g.name.as_deref()).collect();
+        assert_eq!(names, ["uniform", "distorted", "distorted_mapped"]);
+        assert_eq!(
+            gs[2].variants,
+            [("basis".to_string(), "mapped".to_string())]
+        );
+        assert!(gs[1].variants.is_empty());
+        let fin = finest_rates(&r);
+        assert!((fin["rate_e_distorted"] - 2.0).abs() < 1e-10);
+        assert!((fin["rate_e_distorted_mapped"] - 1.0).abs() < 1e-10);
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! `eulerfsi`: verification suites, the nightly report, run comparison.
+//! `eulerfsi`: verification suites, the report profiles, run comparison, scenes.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -20,9 +20,13 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run one verification suite and print its table.
-    Verify(cli::VerifyArgs),
-    /// Run all suites and write the report (Markdown + SVG + JSON) to OUT.
+    Verify(Box<cli::VerifyArgs>),
+    /// Run every suite on the levels of a profile and write the report (Markdown + SVG +
+    /// JSON): `quick` (default, minutes, into target/report) or `nightly` (hours, over the
+    /// committed reports/); compared with the committed reports/results.
     Report(cli::ReportArgs),
+    /// List the suites: what each checks and the levels of each report profile.
+    Suites,
     /// Compare two results (JSON files or report directories); non-zero exit on an accuracy
     /// regression.
     Compare {
@@ -55,6 +59,7 @@ fn main() -> ExitCode {
     let outcome = match args.command {
         Command::Verify(args) => cli::verify(&args),
         Command::Report(args) => cli::report(&args),
+        Command::Suites => cli::list_suites(),
         Command::Compare {
             base,
             new,
@@ -70,6 +75,8 @@ fn main() -> ExitCode {
     };
     match outcome {
         Ok(code) => code,
+        // a closed stdout (`eulerfsi compare … | head -1`) ends the command quietly
+        Err(e) if eulerfsi_harness::output::is_broken_pipe(&*e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
             let mut source = std::error::Error::source(&*e);

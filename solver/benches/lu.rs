@@ -10,9 +10,15 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::time::Duration;
 
 use eulerfsi::linsolve::faer_lu::{FaerLu, Ordering};
-use eulerfsi::linsolve::testmat::{q2p1_saddle_point, read_matrix_market, SaddleOptions};
 use eulerfsi::linsolve::LinearSolver;
 use eulerfsi::sparse::CscMatrix;
+// The generated test matrices of the solver's unit tests (not part of the library): the
+// file names `crate::sparse`, which this `use` provides here.
+use eulerfsi::sparse;
+#[path = "../src/linsolve/testmat.rs"]
+#[allow(dead_code, unused_imports)]
+mod testmat;
+use testmat::{q2p1_saddle_point, read_matrix_market, SaddleOptions};
 
 fn matrices() -> Vec<(String, CscMatrix)> {
     let mut v: Vec<(String, CscMatrix)> = [32usize, 64]

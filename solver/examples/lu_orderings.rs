@@ -1,21 +1,27 @@
 //! Compares fill-reducing orderings for the sparse LU back ends on Q2/P1disc saddle-point
-//! matrices (generated, see `linsolve::testmat`, or MatrixMarket files given on the command
+//! matrices (generated, see `solver/src/linsolve/testmat.rs`, or MatrixMarket files given on the command
 //! line / found in /work/matrices). One thread, like the benchmarks.
 //!
 //! `cargo run --release --example lu_orderings [--features umfpack] -- [--cells 32,64]
-//!  [--ns] [--dirichlet-diag] [--fill] [--orderings colamd,amd,amdata,nd,natural,metis,
+//!  [--ns] [--dirichlet-diag] [--fill] [--orderings colamd,amd,amdata,natural,metis,
 //!  umfcolamd,umfmetis,umfmetissym] [file.mtx ...]`
 //!
-//! `--fill` counts the factor entries (slow: it formats every entry, see
-//! `FaerLu::factor_entries`); `umf*` orderings are UMFPACK's column permutations handed to
+//! `--fill` counts the factor entries where faer factored simplicially (faer 0.24 has no
+//! accessor for the supernodal storage, see `FaerLu::factor_entries`); `umf*` orderings are UMFPACK's column permutations handed to
 //! faer; `RELAX="4,1.0;16,0.8;48,0.1;max,0.05"` sets faer's supernode amalgamation.
 
 use std::time::Instant;
 
 use eulerfsi::linsolve::faer_lu::{FaerLu, Ordering};
-use eulerfsi::linsolve::testmat::{q2p1_saddle_point, read_matrix_market, SaddleOptions};
 use eulerfsi::linsolve::LinearSolver;
 use eulerfsi::sparse::CscMatrix;
+// The generated test matrices of the solver's unit tests (not part of the library): the
+// file names `crate::sparse`, which this `use` provides here.
+use eulerfsi::sparse;
+#[path = "../src/linsolve/testmat.rs"]
+#[allow(dead_code, unused_imports)]
+mod testmat;
+use testmat::{q2p1_saddle_point, read_matrix_market, SaddleOptions};
 
 fn report(label: &str, a: &CscMatrix, s: &mut dyn LinearSolver, fill: Option<usize>) {
     let n = a.n();
@@ -125,7 +131,6 @@ fn main() {
                 "colamd" => Ordering::Colamd,
                 "amd" => Ordering::AmdSym,
                 "amdata" => Ordering::AmdAtA,
-                "nd" => Ordering::NestedDissection,
                 #[cfg(feature = "umfpack")]
                 "metis" => Ordering::Metis,
                 "natural" => Ordering::Given((0..a.n()).collect()),

@@ -19,9 +19,34 @@
 //! caller's [`JacobianCache`] records whether it is valid, so an unsteady driver can keep
 //! one across time steps (thesis §2.8 chooses the Jacobian update by the same kind of
 //! convergence monitor).
+//!
+//! Krylov acceleration ([`JacobianUpdate::Krylov`]): an inexact Newton method (Dembo,
+//! Eisenstat & Steihaug 1982). The Jacobian J(xₖ) is assembled at the iterate and the step
+//! solves J(xₖ) δ = −R(xₖ) by FGMRES (`linsolve::krylov`) right-preconditioned by the kept
+//! factorisation, which may be of any earlier Jacobian, even of another operator (another
+//! time step size or θ, the caller says so with [`JacobianCache::set_foreign`]): only the
+//! number of Krylov iterations depends on how far it is. The linear tolerance is the forcing
+//! term [`Forcing`]. The factorisation is renewed, with the current Jacobian, when FGMRES has
+//! not converged within [`KrylovSettings::max_iterations`] (at once) or needed more than
+//! [`KrylovSettings::refresh_after`] (for the next step). Since every step solves the current
+//! Newton equation, Newton takes about the exact method's number of iterations, so the
+//! Newton-driven step control (`step_control`) still reads quadratic convergence, where chord
+//! steps inflate the count.
+//!
+//! With [`KrylovSettings::chord`] the two are combined: chord steps first, while they
+//! contract; when one does not, a fresh factorisation if the kept one is of the current
+//! operator (it has merely aged, and a new one brings back cheap chord steps), FGMRES on it if
+//! it is of another operator. At a fixed step size this is exactly the chord method above,
+//! which is then the cheapest (a chord step costs one triangular solve and one residual, a
+//! Newton–Krylov step a Jacobian assembly, about five residuals, and an FGMRES iteration or
+//! more: dfg-2d2 scene, level 1, Crank–Nicolson, t ≤ 2: 3.1 s with chord steps, 4.2 s
+//! Newton–Krylov, 14.6 s exact Newton); where the operator changes, at every
+//! Fractional-Step-θ sub-step or adaptive step, it saves the refactorisation (same run,
+//! Fractional-Step-θ: 17.6 s with chord steps, 401 factorisations; 8.3 s, 3).
 
 use std::time::Instant;
 
+use crate::linsolve::krylov::{fgmres, GmresSettings};
 use crate::linsolve::{LinearSolver, LinearSolverError};
 use crate::sparse::CscMatrix;
 
@@ -42,6 +67,109 @@ pub enum JacobianUpdate {
     EveryStep,
     /// Keep the last factorisation while ‖R(xₖ₊₁)‖ ≤ `contraction` · ‖R(xₖ)‖.
     WhileContracting { contraction: f64 },
+    /// The current Jacobian at every iterate, solved by FGMRES preconditioned by the kept
+    /// factorisation (see the module docs).
+    Krylov(KrylovSettings),
+}
+
+impl JacobianUpdate {
+    /// A short description for reports.
+    pub fn describe(&self) -> String {
+        match self {
+            JacobianUpdate::EveryStep => "exact Newton".into(),
+            JacobianUpdate::WhileContracting { contraction } => {
+                format!("factorisation kept while ‖R‖ contracts by ρ = {contraction} (chord steps)")
+            }
+            JacobianUpdate::Krylov(k) => match k.chord {
+                None => format!(
+                    "Newton–Krylov (FGMRES on the kept factorisation, at most {} iterations)",
+                    k.max_iterations
+                ),
+                Some(rho) => format!(
+                    "chord steps while ‖R‖ contracts by ρ = {rho}, then FGMRES on the kept \
+                     factorisation (at most {} iterations)",
+                    k.max_iterations
+                ),
+            },
+        }
+    }
+}
+
+/// How the Krylov-accelerated Newton step is solved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KrylovSettings {
+    /// Refactorise (the current Jacobian) when FGMRES has not reached its tolerance after
+    /// this many iterations. One iteration costs a pair of triangular solves and a product
+    /// with J; a factorisation costs 10–40 pairs at the levels of the suites, so 20 wastes at
+    /// most about one factorisation on the step that gives up.
+    pub max_iterations: usize,
+    /// Refactorise before the next Newton step when FGMRES needed more than this many
+    /// iterations: the kept factorisation has drifted far enough from the Jacobian that the
+    /// following solves would cost more than a factorisation saves.
+    pub refresh_after: usize,
+    /// Relative tolerance ηₖ of the linear solve, ‖J δ + R‖ ≤ ηₖ ‖R‖.
+    pub forcing: Forcing,
+    /// Chord steps δ = −M⁻¹R (no Jacobian assembly) first, while they contract ‖R‖ by this
+    /// factor; Newton–Krylov steps after the first that does not. `None`: Newton–Krylov
+    /// steps only.
+    pub chord: Option<f64>,
+}
+
+impl Default for KrylovSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 20,
+            refresh_after: 5,
+            forcing: Forcing::EisenstatWalker,
+            chord: None,
+        }
+    }
+}
+
+/// The forcing term ηₖ of the inexact Newton method.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Forcing {
+    /// Eisenstat & Walker (1996, SIAM J. Sci. Comput. 17, choice 2 with γ = 0.9, α = 2) with
+    /// the safeguards of Kelley (1995, "Iterative Methods for Linear and Nonlinear Equations",
+    /// eq. (6.20)): ηₖ = γ (‖Rₖ‖/‖Rₖ₋₁‖)², not below γ ηₖ₋₁² when that exceeds 0.1, at most
+    /// η_max = 0.9, and never below 0.5 τ/‖Rₖ‖ where τ is Newton's own tolerance: the linear
+    /// solve is as accurate as the convergence rate can use and no more accurate than
+    /// Newton's stopping test needs (no oversolving), so ‖R‖ reaches τ in about the exact
+    /// method's number of iterations.
+    EisenstatWalker,
+    /// A fixed relative tolerance.
+    Fixed(f64),
+}
+
+impl Forcing {
+    const GAMMA: f64 = 0.9;
+    const ETA_MAX: f64 = 0.9;
+
+    /// ηₖ from the residuals ‖Rₖ‖ (`res`), ‖Rₖ₋₁‖ and the relative residual the previous
+    /// linear solve reached (`previous`, None at the first iterate), and Newton's tolerance τ.
+    /// The safeguard uses the η reached rather than the one asked for (Kelley's ηₖ₋₁): FGMRES
+    /// on a good preconditioner overshoots its tolerance by orders of magnitude in one
+    /// iteration, and the requested η would then keep the next tolerance needlessly loose.
+    pub fn eta(self, res: f64, previous: Option<(f64, f64)>, tol: f64) -> f64 {
+        match self {
+            Forcing::Fixed(eta) => eta,
+            Forcing::EisenstatWalker => {
+                let eta_b = match previous {
+                    None => Self::ETA_MAX,
+                    Some((prev_res, prev_eta)) => {
+                        let a = Self::GAMMA * (res / prev_res).powi(2);
+                        let safeguard = Self::GAMMA * prev_eta * prev_eta;
+                        if safeguard <= 0.1 {
+                            a.min(Self::ETA_MAX)
+                        } else {
+                            a.max(safeguard).min(Self::ETA_MAX)
+                        }
+                    }
+                };
+                eta_b.max(0.5 * tol / res).min(Self::ETA_MAX)
+            }
+        }
+    }
 }
 
 /// Whether the caller's linear solver holds a usable factorisation of the system's
@@ -52,8 +180,13 @@ pub enum JacobianUpdate {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct JacobianCache {
     valid: bool,
+    /// The factorisation is of another operator than the current one (another step size or
+    /// θ): usable as a preconditioner, but stale by construction.
+    foreign: bool,
     /// Jacobians assembled and factored through this cache so far.
     pub factorisations: usize,
+    /// Krylov iterations run on the cached factorisations so far.
+    pub linear_iterations: usize,
 }
 
 impl JacobianCache {
@@ -63,8 +196,20 @@ impl JacobianCache {
     pub fn invalidate(&mut self) {
         self.valid = false;
     }
+    /// Whether the kept factorisation is of another operator than the one of the next solve
+    /// (another step size or θ): with [`JacobianUpdate::Krylov`] it is then kept as a
+    /// preconditioner but not renewed merely because chord steps with it contract slowly.
+    pub fn set_foreign(&mut self, foreign: bool) {
+        self.foreign = foreign;
+    }
     pub fn is_valid(&self) -> bool {
         self.valid
+    }
+    /// Records that the caller's solver holds a factorisation of the Jacobian that the next
+    /// solve may reuse, made outside Newton: a restarted run refactoring the Jacobian its
+    /// checkpoint kept, so that it takes the same Newton iterates as the run that wrote it.
+    pub fn set_factored(&mut self) {
+        self.valid = true;
     }
 }
 
@@ -97,10 +242,13 @@ impl Default for NewtonSettings {
 /// What a Newton solve did, with the time spent in each part.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct NewtonReport {
-    /// Linear solves (accepted steps).
+    /// Newton steps taken (accepted steps).
     pub iterations: usize,
     /// Jacobians assembled and factored in this solve (= iterations for exact Newton).
     pub factorisations: usize,
+    /// FGMRES iterations of [`JacobianUpdate::Krylov`] (each one pair of triangular solves);
+    /// steps solved directly with a fresh factorisation count none.
+    pub linear_iterations: usize,
     /// Steps with a stale Jacobian that did not decrease ‖R‖ and were redone with a fresh one.
     pub rejected_stale_steps: usize,
     /// ‖R‖₂ before each step and after the last.
@@ -155,9 +303,20 @@ pub fn solve(
     solve_with_cache(system, x, solver, settings, &mut JacobianCache::new())
 }
 
-/// [`solve`] with a Jacobian cache owned by the caller: with
-/// [`JacobianUpdate::WhileContracting`] the factorisation in `solver` is reused from the last
-/// call if `cache` says it is valid. `solver` must be the one used with `cache` before.
+/// How one Newton iteration gets its step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum StepKind {
+    /// Assemble and factor J(xₖ), solve directly.
+    Fresh,
+    /// δ = −M⁻¹ R(xₖ) with the kept factorisation M, no assembly; taken whole if ‖R‖ drops.
+    Chord,
+    /// Assemble J(xₖ), solve by FGMRES preconditioned by M.
+    Krylov,
+}
+
+/// [`solve`] with a Jacobian cache owned by the caller: with [`JacobianUpdate::WhileContracting`]
+/// or [`JacobianUpdate::Krylov`] the factorisation in `solver` is reused from the last call
+/// if `cache` says it is valid. `solver` must be the one used with `cache` before.
 pub fn solve_with_cache(
     system: &mut dyn NonlinearSystem,
     x: &mut [f64],
@@ -171,12 +330,15 @@ pub fn solve_with_cache(
     let mut jac = system.new_matrix();
     let mut x_trial = vec![0.0; n];
     let mut r_trial = vec![0.0; n];
-    let contraction = match settings.jacobian {
+    // ρ of the chord steps (none: no chord steps) and the Krylov settings (none: a stale
+    // factorisation is replaced instead of preconditioning FGMRES)
+    let (contraction, krylov) = match settings.jacobian {
         JacobianUpdate::EveryStep => {
             cache.invalidate();
-            None
+            (None, None)
         }
-        JacobianUpdate::WhileContracting { contraction } => Some(contraction),
+        JacobianUpdate::WhileContracting { contraction } => (Some(contraction), None),
+        JacobianUpdate::Krylov(k) => (k.chord, Some(k)),
     };
 
     let t = Instant::now();
@@ -195,6 +357,12 @@ pub fn solve_with_cache(
             report,
         });
     }
+    let linear = |iteration: usize| move |source| NewtonError::Linear { iteration, source };
+    // chord steps are tried while they contract; after one that does not, the rest of the
+    // solve takes Newton (Krylov) steps
+    let mut chord_ok = contraction.is_some();
+    // (‖Rₖ₋₁‖, achieved ηₖ₋₁) of the last linear solve, for the forcing term
+    let mut previous: Option<(f64, f64)> = None;
     let mut k = 0;
     while res > tol {
         if k == settings.max_iterations {
@@ -207,35 +375,89 @@ pub fn solve_with_cache(
             });
         }
         k += 1;
-        let fresh = !cache.valid;
-        if fresh {
+        let mut kind = if !cache.valid {
+            StepKind::Fresh
+        } else if chord_ok {
+            StepKind::Chord
+        } else if krylov.is_some() {
+            StepKind::Krylov
+        } else {
+            // chord steps stopped contracting and there is no Krylov fallback
+            StepKind::Fresh
+        };
+        let mut delta = vec![0.0; n];
+        // whether the factorisation should be renewed before the next step
+        let mut refresh = false;
+        if kind == StepKind::Krylov {
+            let ks = krylov.expect("Krylov settings");
             let t = Instant::now();
             system.residual_and_jacobian(x, &mut r, &mut jac);
             report.assemble_s += t.elapsed().as_secs_f64();
+            let eta = ks.forcing.eta(res, previous, tol);
+            let b: Vec<f64> = r.iter().map(|v| -v).collect();
             let t = Instant::now();
-            solver.factor(&jac).map_err(|source| NewtonError::Linear {
-                iteration: k,
-                source,
-            })?;
+            let out = fgmres(
+                &|v, y| jac.mul_vec(v, y),
+                &mut |v| solver.solve_in_place(v),
+                &b,
+                &mut delta,
+                &GmresSettings {
+                    restart: ks.max_iterations,
+                    max_iterations: ks.max_iterations,
+                    tol: eta * res,
+                },
+            )
+            .map_err(linear(k))?;
+            report.solve_s += t.elapsed().as_secs_f64();
+            report.linear_iterations += out.iterations;
+            cache.linear_iterations += out.iterations;
+            previous = Some((res, out.residual / res));
+            refresh = out.iterations > ks.refresh_after;
+            if settings.verbose {
+                eprintln!(
+                    "  newton   : FGMRES {} iterations, |Jδ + R|/|R| = {:.1e} (η = {eta:.1e}){}",
+                    out.iterations,
+                    out.residual / res,
+                    if out.converged { "" } else { ", refactorising" }
+                );
+            }
+            if !out.converged {
+                // the kept factorisation is too far from J(xₖ): factor J(xₖ) itself
+                kind = StepKind::Fresh;
+                refresh = false;
+            }
+        } else if kind == StepKind::Fresh {
+            let t = Instant::now();
+            system.residual_and_jacobian(x, &mut r, &mut jac);
+            report.assemble_s += t.elapsed().as_secs_f64();
+        }
+        if kind == StepKind::Fresh {
+            let t = Instant::now();
+            solver.factor(&jac).map_err(linear(k))?;
             report.factor_s += t.elapsed().as_secs_f64();
             report.factorisations += 1;
             cache.factorisations += 1;
             cache.valid = true;
+            cache.foreign = false;
+            // with the fresh factorisation chord steps are worth trying again
+            chord_ok = contraction.is_some();
+            previous = Some((res, 0.0));
         }
-        let t = Instant::now();
-        // δ = −J⁻¹ R
-        let mut delta: Vec<f64> = r.iter().map(|v| -v).collect();
-        solver
-            .solve_in_place(&mut delta)
-            .map_err(|source| NewtonError::Linear {
-                iteration: k,
-                source,
-            })?;
-        report.solve_s += t.elapsed().as_secs_f64();
+        if kind != StepKind::Krylov {
+            // δ = −M⁻¹ R: exact for a fresh factorisation, a chord step otherwise
+            let t = Instant::now();
+            delta.iter_mut().zip(&r).for_each(|(d, v)| *d = -v);
+            solver.solve_in_place(&mut delta).map_err(linear(k))?;
+            report.solve_s += t.elapsed().as_secs_f64();
+            // an iterative solver's own iterations (multigrid), beside FGMRES' on a kept LU
+            report.linear_iterations += solver.iterations();
+            cache.linear_iterations += solver.iterations();
+        }
 
         let t = Instant::now();
-        if !fresh {
-            // a stale Jacobian's step is taken whole if it contracts by ρ, else redone fresh
+        if kind == StepKind::Chord {
+            // a chord step is taken whole if it contracts by ρ; one that decreases ‖R‖ less
+            // is kept and followed by Newton steps; one without decrease is discarded
             for i in 0..n {
                 x_trial[i] = x[i] + delta[i];
             }
@@ -243,17 +465,23 @@ pub fn solve_with_cache(
             report.assemble_s += t.elapsed().as_secs_f64();
             let trial = norm(&r_trial);
             let rho = contraction.unwrap_or(0.0);
+            chord_ok = trial <= rho * res || trial <= tol;
+            // without Krylov, or with a factorisation of this very operator (which the
+            // iterate has simply moved away from), a fresh factorisation follows; a
+            // factorisation of another operator preconditions FGMRES instead
+            let replace = krylov.is_none() || !cache.foreign;
             if !(trial.is_finite() && trial < res) {
-                // no decrease: discard the step and redo it with a fresh Jacobian
-                cache.valid = false;
                 report.rejected_stale_steps += 1;
                 k -= 1;
+                if replace {
+                    cache.valid = false;
+                }
                 if settings.verbose {
-                    eprintln!("  newton   : stale Jacobian gives |R| = {trial:.3e}, refreshing");
+                    eprintln!("  newton   : stale Jacobian gives |R| = {trial:.3e}, discarded");
                 }
                 continue;
             }
-            if trial > rho * res && trial > tol {
+            if !chord_ok && replace {
                 // a decrease, but too slow: keep the step, refresh for the next one
                 cache.valid = false;
             }
@@ -270,6 +498,7 @@ pub fn solve_with_cache(
         // backtracking: α = 1, ½, ¼, … until ‖R(x + αδ)‖ < (1 − 10⁻⁴ α) ‖R(x)‖
         let mut alpha = 1.0;
         let mut halvings = 0;
+        let mut failed = false;
         loop {
             for i in 0..n {
                 x_trial[i] = x[i] + alpha * delta[i];
@@ -280,33 +509,51 @@ pub fn solve_with_cache(
                 break;
             }
             if halvings == settings.max_halvings {
-                report.assemble_s += t.elapsed().as_secs_f64();
-                cache.valid = false;
-                return Err(NewtonError::LineSearch {
-                    iteration: k,
-                    residual: res,
-                    halvings,
-                    report,
-                });
+                failed = true;
+                break;
             }
             alpha *= 0.5;
             halvings += 1;
         }
+        report.assemble_s += t.elapsed().as_secs_f64();
+        if failed {
+            cache.valid = false;
+            if kind == StepKind::Krylov {
+                // an inexact step without decrease: redo it exactly with a fresh factorisation
+                report.rejected_stale_steps += 1;
+                k -= 1;
+                continue;
+            }
+            return Err(NewtonError::LineSearch {
+                iteration: k,
+                residual: res,
+                halvings,
+                report,
+            });
+        }
         x.copy_from_slice(&x_trial);
         std::mem::swap(&mut r, &mut r_trial);
-        let previous = res;
+        let prev_res = res;
         res = norm(&r);
-        report.assemble_s += t.elapsed().as_secs_f64();
         report.residuals.push(res);
         report.iterations = k;
         if settings.verbose {
             eprintln!("  newton {:>2}: |R| = {:.3e}  (step {:.3})", k, res, alpha);
         }
-        // keep this factorisation only if the fresh step itself contracted well
-        cache.valid = match contraction {
-            Some(rho) => alpha == 1.0 && res <= rho * previous,
-            None => false,
-        };
+        match (contraction, krylov) {
+            // exact Newton: nothing is kept
+            (None, None) => cache.valid = false,
+            // chord steps follow only a fresh step that itself contracted well
+            (Some(rho), None) => cache.valid = alpha == 1.0 && res <= rho * prev_res,
+            // Krylov: the factorisation stays the preconditioner unless FGMRES found it
+            // too far from the current Jacobian
+            (_, Some(_)) => {
+                cache.valid = !refresh;
+                if kind == StepKind::Krylov {
+                    chord_ok = false;
+                }
+            }
+        }
         if !res.is_finite() {
             return Err(NewtonError::NotFinite {
                 iteration: k,
@@ -430,5 +677,142 @@ mod tests {
         assert_eq!(rep.factorisations, 0, "{rep:?}");
         assert_eq!(cache.factorisations, before);
         assert!(rep.iterations >= 1);
+    }
+
+    fn krylov(chord: Option<f64>) -> JacobianUpdate {
+        JacobianUpdate::Krylov(KrylovSettings {
+            chord,
+            ..KrylovSettings::default()
+        })
+    }
+
+    #[test]
+    fn krylov_newton_reaches_the_exact_newton_state_with_fewer_factorisations() {
+        let (exact, rep_exact) = run(JacobianUpdate::EveryStep, 0.5);
+        let (x, rep) = run(krylov(None), 0.5);
+        assert!(
+            rep.factorisations < rep_exact.factorisations,
+            "{rep:?} vs {rep_exact:?}"
+        );
+        assert!(rep.linear_iterations > 0, "{rep:?}");
+        // every step solves the current Newton equation: about as many steps as the exact
+        // method (the chord steps of `reuse_reaches_…` take many more)
+        assert!(rep.iterations <= rep_exact.iterations + 1, "{rep:?}");
+        let diff = exact
+            .iter()
+            .zip(&x)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(diff < 1e-9, "{diff}");
+    }
+
+    #[test]
+    fn the_forcing_term_is_bounded_and_tied_to_newtons_tolerance() {
+        let ew = Forcing::EisenstatWalker;
+        assert_eq!(ew.eta(1.0, None, 1e-10), 0.9);
+        // quadratic convergence observed (‖R‖ fell 100×, the last solve reached 1e-3):
+        // η = 0.9·(1e-2)²
+        let eta = ew.eta(1e-2, Some((1.0, 1e-3)), 1e-12);
+        assert!((eta - 0.9e-4).abs() < 1e-12, "{eta}");
+        // slow convergence keeps η from dropping faster than γ η²
+        let eta = ew.eta(0.9, Some((1.0, 0.5)), 1e-12);
+        assert!((eta - 0.729).abs() < 1e-12, "{eta}");
+        // near Newton's tolerance: no more accuracy than ‖R‖ ≤ τ/2 needs
+        let eta = ew.eta(1e-9, Some((1e-4, 1e-6)), 1e-10);
+        assert!((eta - 0.05).abs() < 1e-12, "{eta}");
+        assert_eq!(Forcing::Fixed(1e-6).eta(1.0, None, 1e-10), 1e-6);
+    }
+
+    struct Steady<'a> {
+        asm: &'a crate::fem::assembly::Assembler,
+        kernel: &'a dyn crate::fem::assembly::CellKernel,
+    }
+
+    impl NonlinearSystem for Steady<'_> {
+        fn n(&self) -> usize {
+            self.asm.n_dofs()
+        }
+        fn residual(&mut self, x: &[f64], r: &mut [f64]) {
+            self.asm.residual(self.kernel, x, r);
+        }
+        fn residual_and_jacobian(&mut self, x: &[f64], r: &mut [f64], jac: &mut CscMatrix) {
+            self.asm.residual_and_jacobian(self.kernel, x, r, jac);
+        }
+        fn new_matrix(&self) -> CscMatrix {
+            self.asm.new_matrix()
+        }
+    }
+
+    /// A Navier–Stokes Jacobian's factorisation kept from another viscosity (another
+    /// operator) preconditions the Newton steps of the next solve: the converged state is the
+    /// exact Newton one within Newton's tolerance, with fewer factorisations.
+    #[test]
+    fn krylov_reuse_across_operators_gives_the_exact_newton_state_on_navier_stokes() {
+        use crate::fem::mesh::QuadMesh;
+        use crate::flow::boundary::dirichlet_everywhere;
+        use crate::flow::navier_stokes::ViscousForm;
+        use crate::flow::steady::SteadyFlow;
+
+        let mesh = QuadMesh::distorted_unit_square(2);
+        let g = |p: [f64; 2], _t: f64| [p[1] * (1.0 - p[1]), 0.0];
+        let f = |p: [f64; 2]| [p[0].cos(), p[0] * p[1]];
+        let problem = |nu: f64, jacobian: JacobianUpdate| SteadyFlow {
+            nu,
+            convection: true,
+            viscous: ViscousForm::Gradient,
+            forcing: Some(&f),
+            boundary: dirichlet_everywhere(&mesh, &g),
+            time: 0.0,
+            quadrature: 3,
+            newton: NewtonSettings {
+                jacobian,
+                ..NewtonSettings::default()
+            },
+        };
+        // ν = 0.1 then ν = 0.03, continuation as in the suites
+        let solve = |jacobian: JacobianUpdate| {
+            let first = problem(0.1, jacobian);
+            let (disc, mut x) = first.discretise(&mesh).unwrap();
+            let mut lu =
+                crate::discretisation::linear_solver("faer+sc", &disc.assembler.dofs).unwrap();
+            let mut cache = JacobianCache::new();
+            let mut total = NewtonReport::default();
+            for nu in [0.1, 0.03] {
+                let p = problem(nu, jacobian);
+                let kernel = p.kernel();
+                let mut sys = Steady {
+                    asm: &disc.assembler,
+                    kernel: &kernel,
+                };
+                let rep =
+                    solve_with_cache(&mut sys, &mut x, lu.as_mut(), &p.newton, &mut cache).unwrap();
+                total.iterations += rep.iterations;
+                total.factorisations += rep.factorisations;
+                total.linear_iterations += rep.linear_iterations;
+                // the operator changes for the next solve
+                cache.set_foreign(true);
+            }
+            (x, total)
+        };
+        let (exact, rep_exact) = solve(JacobianUpdate::EveryStep);
+        let scale = exact.iter().map(|a| a.abs()).fold(0.0, f64::max);
+        // pure Newton–Krylov, and chord steps first with FGMRES on the foreign factorisation
+        for chord in [None, Some(0.5)] {
+            let (x, rep) = solve(krylov(chord));
+            assert!(
+                rep.factorisations < rep_exact.factorisations,
+                "{chord:?}: {rep:?} vs {rep_exact:?}"
+            );
+            assert!(rep.linear_iterations > 0, "{chord:?}: {rep:?}");
+            let diff = exact
+                .iter()
+                .zip(&x)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                diff <= 1e-8 * scale,
+                "{chord:?}: max |x − x_exact| = {diff:e} (scale {scale:e})"
+            );
+        }
     }
 }

@@ -2,7 +2,7 @@
 //!
 //! The pattern is built once per mesh and dof map (see `assembly`) and shared through an
 //! `Arc`, so a linear solver can tell by pointer identity that the sparsity has not changed
-//! and reuse its symbolic analysis (issue #2: "reuse the symbolic analysis when the sparsity
+//! and reuse its symbolic analysis ("reuse the symbolic analysis when the sparsity
 //! pattern does not change").
 
 use std::sync::Arc;
@@ -127,4 +127,57 @@ impl CscMatrix {
         }
         d
     }
+}
+
+/// Pattern of AᵀA (symmetric, sorted columns, diagonal omitted): columns j and k are
+/// adjacent when they share a row of A. The column orderings of the LU back end and of
+/// METIS (`linsolve::metis`) both start from it, so it lives with the pattern.
+pub(crate) fn ata_pattern(p: &SparsityPattern) -> (Vec<usize>, Vec<usize>) {
+    let (n, cp, ri) = (p.n(), p.col_ptr(), p.row_idx());
+    let (tcp, tri, _) = transpose_pattern(p);
+    let mut mark = vec![usize::MAX; n];
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    col_ptr.push(0);
+    let mut row_idx = Vec::new();
+    for j in 0..n {
+        let start = row_idx.len();
+        mark[j] = j;
+        for &i in &ri[cp[j]..cp[j + 1]] {
+            for &k in &tri[tcp[i]..tcp[i + 1]] {
+                if mark[k] != j {
+                    mark[k] = j;
+                    row_idx.push(k);
+                }
+            }
+        }
+        row_idx[start..].sort_unstable();
+        col_ptr.push(row_idx.len());
+    }
+    (col_ptr, row_idx)
+}
+
+/// Pattern of Aᵀ in CSC (sorted rows) with the source position of every entry.
+pub(crate) fn transpose_pattern(p: &SparsityPattern) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
+    let (n, cp, ri) = (p.n(), p.col_ptr(), p.row_idx());
+    let mut count = vec![0usize; n + 1];
+    for &i in ri {
+        count[i + 1] += 1;
+    }
+    for i in 0..n {
+        count[i + 1] += count[i];
+    }
+    let col_ptr = count.clone();
+    let mut next = count;
+    let mut row_idx = vec![0usize; ri.len()];
+    let mut src = vec![0usize; ri.len()];
+    // Visiting A column by column keeps each column of Aᵀ sorted.
+    for j in 0..n {
+        for (k, &i) in ri.iter().enumerate().take(cp[j + 1]).skip(cp[j]) {
+            let dst = next[i];
+            row_idx[dst] = j;
+            src[dst] = k;
+            next[i] += 1;
+        }
+    }
+    (col_ptr, row_idx, src)
 }

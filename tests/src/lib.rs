@@ -1,1 +1,3 @@
-//! Cross-crate regression tests live in tests/.
+//! Cross-crate regression tests live in tests/; this library holds what they share.
+
+pub mod vtu;

@@ -1,7 +1,8 @@
-//! The cylinder-shear area table at levels 3–4 (issue #4), as an insta snapshot rounded to
-//! 4 significant digits, plus the recovery and stretch the issue asks for. A change of the
-//! model's numbers shows up as a snapshot diff: update deliberately (`cargo insta review`)
-//! and say why in the commit.
+//! The cylinder-shear area table at levels 3–4, as an insta snapshot rounded to 4
+//! significant digits, plus the figures asked of it: the area error ten times below the
+//! thesis' at every time, the shape recovered to within 0.1 h at t = 12, stretched at t = 2.
+//! A change of the model's numbers shows up as a snapshot diff: update deliberately
+//! (`cargo insta review`) and say why in the commit.
 
 use eulerfsi_harness::suites::area_table::{self, AreaTableConfig};
 use eulerfsi_harness::suites::Levels;
@@ -34,6 +35,7 @@ fn area_table_levels_3_4() {
         "err_t12_pct",
         "taylor_d_t2",
         "radius_dev_t12",
+        "b_min_eig",
     ];
     let mut table = format!("| {} |\n", cols.join(" | "));
     table.push_str(&format!("|{}\n", "---|".repeat(cols.len())));
@@ -47,19 +49,19 @@ fn area_table_levels_3_4() {
             })
             .collect();
         table.push_str(&format!("| {} |\n", cells.join(" | ")));
-        // the issue's figures, asserted where they are cheap: below the thesis' error at
-        // every time, recovered (radius within 2h of 0.5 at t = 12), stretched at t = 2
+        // the figures, asserted where they are cheap: ten times below the thesis' error at
+        // every time, recovered (radius within 0.1 h of 0.5 at t = 12), stretched at t = 2
         let level = row["level"].as_u64().unwrap();
         let h = row["h"].as_f64().unwrap();
         for t in ["t0", "t2", "t12"] {
             let ours = row[&format!("err_{t}_pct")].as_f64().unwrap();
             let thesis = row[&format!("thesis_err_{t}_pct")].as_f64().unwrap();
             assert!(
-                ours < thesis,
-                "level {level} {t}: {ours} % ≥ thesis {thesis} %"
+                10.0 * ours < thesis,
+                "level {level} {t}: {ours} % not ten times below the thesis' {thesis} %"
             );
         }
-        assert!(row["radius_dev_t12"].as_f64().unwrap() < 2.0 * h, "{row:?}");
+        assert!(row["radius_dev_t12"].as_f64().unwrap() < 0.1 * h, "{row:?}");
         assert!(row["taylor_d_t2"].as_f64().unwrap() > 0.1, "{row:?}");
     }
     insta::assert_snapshot!("area_table_levels_3_4", table);

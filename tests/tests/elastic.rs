@@ -1,4 +1,4 @@
-//! The fluid–elastic model (issue #4): dof counts of thesis Table 4.1 and the Jacobian check.
+//! The fluid–elastic model: dof counts of thesis Table 4.1 and the Jacobian check.
 
 use eulerfsi_harness::suites::cylinder_shear::{CylinderShear, CylinderShearConfig};
 use eulerfsi_harness::suites::jacobian_check;
@@ -41,5 +41,110 @@ fn analytic_jacobian_matches_thesis_finite_differences() {
     for row in &result.rows {
         let rel = row["rel_diff"].as_f64().unwrap();
         assert!(rel <= jacobian_check::TOLERANCE, "{row:?}");
+    }
+}
+
+/// A disk at rest stays at rest (suite `rest-state`, level 3, every formulation): with the
+/// isotropic part of the stress in the pressure the rest state is an exact discrete
+/// solution (max|u| and |ΔA/A₀| ≤ 1e-12 over 20 steps); the thesis' full stress is not, and
+/// the same runs with it move (the test would see the defect come back).
+#[test]
+fn a_disk_at_rest_stays_at_rest() {
+    use eulerfsi_harness::suites::rest_state::{self, RestStateConfig};
+    use eulerfsi_harness::suites::Levels;
+    let result = rest_state::run(&RestStateConfig {
+        levels: Levels { first: 3, last: 3 },
+        ..RestStateConfig::default()
+    })
+    .unwrap();
+    assert_eq!(result.rows.len(), 6, "3 formulations × 2 stress forms");
+    for row in &result.rows {
+        let u = row["u_max"].as_f64().unwrap();
+        let area = row["area_change_rel"].as_f64().unwrap();
+        if row["variant"].as_str() == Some("") {
+            assert!(
+                u <= rest_state::TOLERANCE && area <= rest_state::TOLERANCE,
+                "{row:?}"
+            );
+        } else if row["formulation"].as_str() != Some("blended") {
+            // B = H_h I with a Q2 indicator H_h: the full stress drives a flow of ~5e-3
+            assert!(u > 1e-3 && area > 1e-4, "{row:?}");
+        }
+    }
+}
+
+/// The model does not change with Δt: Taylor D(2) of the cylinder-shear scene at level 3
+/// converges at Crank–Nicolson's second order in each formulation (observed order from
+/// Δt = 0.05, 0.025, 0.0125 ≥ 1.8), and both formulations agree on the stretch. (The
+/// blended formulation's Δt error is only 1e-5 at Δt = 0.1; below Δt ≈ 0.01 the switching of
+/// the inflow nodes leaves a floor of ~5e-7, so the order is read from these three steps.)
+#[test]
+fn taylor_deformation_converges_at_second_order_in_dt() {
+    use eulerfsi_harness::suites::area_table::{self, AreaTableConfig};
+    use eulerfsi_harness::suites::cylinder_shear::CylinderShearConfig;
+    use eulerfsi_harness::suites::Levels;
+    let result = area_table::run(&AreaTableConfig {
+        levels: Levels { first: 3, last: 3 },
+        dts: vec![0.05, 0.025, 0.0125],
+        model: CylinderShearConfig {
+            t_end: 2.0,
+            ..CylinderShearConfig::default()
+        },
+        ..AreaTableConfig::default()
+    })
+    .unwrap();
+    let mut limits = Vec::new();
+    for f in ["thesis", "blended"] {
+        let order = result.summary[&format!("order_dt_taylor_d_{f}")]
+            .as_f64()
+            .unwrap();
+        assert!(order >= 1.8, "{f}: observed order {order}");
+        limits.push(
+            result.summary[&format!("taylor_d_t2_dt0_{f}_L3")]
+                .as_f64()
+                .unwrap(),
+        );
+    }
+    // the two formulations describe the same solid: 0.1803 and 0.1801 at level 3
+    assert!((limits[0] - limits[1]).abs() < 2e-3, "{limits:?}");
+}
+
+/// B takes data only where the flow enters: in the cylinder-shear scene the walls carry
+/// u·n = 0 and are not inflow, the open sides are inflow where the shear drives fluid in
+/// (the upper left and lower right halves), and only those nodes are constrained.
+#[test]
+fn b_is_fixed_at_inflow_nodes_only() {
+    let cfg = CylinderShearConfig {
+        level: 3,
+        ..CylinderShearConfig::default()
+    };
+    let scene = CylinderShear::new(&cfg).unwrap();
+    let problem = scene.problem();
+    let mut state = problem.start(&scene.mesh, 0.0).unwrap();
+    let mut lu = eulerfsi::linsolve::faer_lu::FaerLu::new();
+    scene.step(&problem, &mut state, &mut lu).unwrap();
+    assert!(!state.inflow_nodes.is_empty());
+    let coords = state.dofs().q2_coords.clone();
+    let b11 = state.dofs().field("B11").unwrap().offset;
+    for &node in &state.inflow_nodes {
+        let [x, y] = coords[node];
+        assert!(
+            x.abs() > 1.0 - 1e-12,
+            "inflow node {node} at ({x}, {y}) is not on a side"
+        );
+        // upper left (u₁ > 0 enters at x = −1) or lower right (u₁ < 0 enters at x = 1),
+        // corners included
+        assert!(x * y <= 1e-12, "({x}, {y})");
+        assert!(state.base.assembler().is_constrained(b11 + node));
+        assert_eq!(state.base.x[b11 + node], 0.0, "thesis: the fluid's B = 0");
+    }
+    for (node, p) in coords.iter().enumerate() {
+        let on_wall = (p[1].abs() - 1.0).abs() < 1e-12 && p[0].abs() < 1.0 - 1e-12;
+        if on_wall {
+            assert!(
+                !state.base.assembler().is_constrained(b11 + node),
+                "wall node {p:?}"
+            );
+        }
     }
 }

@@ -1,4 +1,4 @@
-//! Suite `levelset-area` on levels 3–4 (issue #4, SPEC §3–§4): the full model's dof counts
+//! Suite `levelset-area` on levels 3–4 (SPEC §3–§4): the full model's dof counts
 //! are the thesis' (Table 4.1), the t = 0 area of the Q2 level set is within 0.1 % of πr²
 //! at level 3 and converges, and one rigid rotation keeps the area within a few per cent
 //! for the methods that work here (Galerkin, SUPG, brute force, implicit, clipping with

@@ -1,5 +1,5 @@
-//! Insta snapshots of the MMS convergence tables, rounded to 3 significant digits
-//! (issue #2): a change of the discretisation's numbers shows up as a snapshot diff.
+//! Insta snapshots of the MMS convergence tables, rounded to 3 significant digits:
+//! a change of the discretisation's numbers shows up as a snapshot diff.
 //! Update deliberately with `cargo insta review` (or INSTA_UPDATE=always) and say why.
 
 use eulerfsi_harness::report::convergence_table_markdown;

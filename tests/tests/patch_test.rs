@@ -1,4 +1,4 @@
-//! Patch tests (issue #2): a solution inside the discrete space is reproduced to round-off,
+//! Patch tests: a solution inside the discrete space is reproduced to round-off,
 //! on the distorted mesh whose cells are general quadrilaterals.
 //!
 //! u = (x² + y, x − 2xy) is divergence-free and quadratic, p = x − y is linear with zero
@@ -7,14 +7,15 @@
 //! one. With 3×3 Gauss points every Stokes integrand (times det J) is a polynomial of degree
 //! ≤ 5 per direction, so quadrature is exact too; the convective term needs 4×4.
 
-use eulerfsi::flow::{dirichlet_everywhere, SteadyFlow};
-use eulerfsi::geometry::CellGeometry;
+use eulerfsi::fem::cell_map::CellGeometry;
+use eulerfsi::fem::mesh::QuadMesh;
+use eulerfsi::fem::norms::{field_error, ExactScalar};
+use eulerfsi::fem::quadrature::QuadratureRule;
+use eulerfsi::flow::boundary::dirichlet_everywhere;
+use eulerfsi::flow::navier_stokes::ViscousForm;
+use eulerfsi::flow::steady::SteadyFlow;
 use eulerfsi::linsolve::default_solver;
-use eulerfsi::mesh::QuadMesh;
-use eulerfsi::navier_stokes::ViscousForm;
 use eulerfsi::newton::NewtonSettings;
-use eulerfsi::norms::{field_error, ExactScalar};
-use eulerfsi::quadrature::QuadratureRule;
 
 fn u(p: [f64; 2]) -> [f64; 2] {
     [p[0] * p[0] + p[1], p[0] - 2.0 * p[0] * p[1]]
@@ -43,7 +44,8 @@ fn check(convection: bool, viscous: ViscousForm, quadrature: usize) {
         convection,
         viscous,
         forcing: Some(&f),
-        boundary: dirichlet_everywhere(&mesh, &u),
+        boundary: dirichlet_everywhere(&mesh, &|p, _t| u(p)),
+        time: 0.0,
         quadrature,
         newton: NewtonSettings {
             abs_tol: 1e-13,
@@ -100,13 +102,14 @@ fn patch_test_detects_a_solution_outside_the_space() {
     let nu = 1.0;
     // u = 0, p = x² − 1/3 (zero mean): f = ∇p = (2x, 0)
     let f = |p: [f64; 2]| [2.0 * p[0], 0.0];
-    let zero = |_: [f64; 2]| [0.0, 0.0];
+    let zero = |_: [f64; 2], _t: f64| [0.0, 0.0];
     let problem = SteadyFlow {
         nu,
         convection: false,
         viscous: ViscousForm::Gradient,
         forcing: Some(&f),
         boundary: dirichlet_everywhere(&mesh, &zero),
+        time: 0.0,
         quadrature: 3,
         newton: NewtonSettings::default(),
     };

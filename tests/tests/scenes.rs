@@ -1,14 +1,14 @@
-//! Scene files and `eulerfsi run` (issue #3): the built-in scenes parse, bad files give
+//! Scene files and `eulerfsi run`: the built-in scenes parse, bad files give
 //! one-line errors naming file and key, `--set` overrides, a small unsteady run writes
 //! .vtu/.pvd/CSV/JSON that read back, and a run that fails keeps its output.
 
 use std::path::PathBuf;
 
-use eulerfsi::time_scheme::TimeScheme;
-use eulerfsi::vtk::{read_pvd, read_vtu};
+use eulerfsi::time::scheme::TimeScheme;
 use eulerfsi_harness::cli::{run_scene, RunArgs, EXIT_RUN_FAILED};
 use eulerfsi_harness::scene::run::{run, RunOptions};
 use eulerfsi_harness::scene::{list_builtin, load_str, resolve, Scene, BUILTIN};
+use eulerfsi_tests::vtu::{read_pvd, read_vtu};
 
 fn scratch_dir(test: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("eulerfsi-scenes-{}-{test}", std::process::id()));
@@ -72,7 +72,7 @@ fn bad_scene_files_name_the_file_and_the_key() {
     let cases = [
         (
             GOOD.replace("nu = 0.01", "nu = 0.01\nmu = 2"),
-            "scenes/x.toml: physics.mu: unknown key; expected one of `model`, `rho`, `nu`, `viscous`, `shear-modulus`, `formulation`, `epsilon-cells`",
+            "scenes/x.toml: physics.mu: unknown key; expected one of `model`, `rho`, `nu`, `viscous`, `shear-modulus`, `formulation`, `epsilon-cells`, `stress`, `relax-time`, `b-stabilisation`, `b-delta`",
         ),
         (
             GOOD.replace("dt = 0.1", "dt = \"fast\""),
@@ -141,7 +141,7 @@ fn set_overrides_keys_and_names_bad_ones() {
     assert_eq!(t.dt, 0.005);
     assert_eq!(t.scheme, TimeScheme::CrankNicolson);
     assert_eq!(s.level(), 1);
-    assert_eq!(s.file.physics.nu, 0.1);
+    assert_eq!((s.file.physics.nu, s.nu), (Some(0.1), 0.1));
     let err = |sets: &[&str]| {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
         resolve("lid-cavity", &sets).unwrap_err().to_string()
@@ -152,7 +152,7 @@ fn set_overrides_keys_and_names_bad_ones() {
     );
     assert_eq!(
         err(&["time.dtt=3"]),
-        "lid-cavity.toml (built in): time.dtt: unknown key; expected one of `scheme`, `theta`, `dt`, `t-start`, `t-end`, `adaptive`"
+        "lid-cavity.toml (built in): time.dtt: unknown key; expected one of `scheme`, `theta`, `dt`, `t-start`, `t-end`, `adaptive`, `rannacher-at`"
     );
     assert_eq!(
         err(&["level.x=3"]),
@@ -202,7 +202,7 @@ fn a_small_unsteady_run_writes_files_that_read_back() {
     let last = read_vtu(out.join(&pvd[3].1)).unwrap();
     let velocity = last.point_array("velocity").expect("velocity written");
     assert_eq!(velocity.components, 3);
-    assert!(last.cell_array("p").is_some());
+    assert!(last.cell_array("p_cell_centre").is_some());
     // the lid moves the fluid: a non-zero velocity somewhere inside
     assert!(velocity.values.iter().any(|v| v.abs() > 1e-3));
 
@@ -380,7 +380,7 @@ fn rho_scales_the_reported_pressure_only() {
 }
 
 // ---------------------------------------------------------------------------------------
-// The elastic model (issue #4)
+// The elastic model
 
 /// A small valid elastic scene to break in the error tests.
 const ELASTIC: &str = r#"
@@ -439,7 +439,7 @@ fn the_cylinder_shear_scene_is_spec_section_4() {
     assert_eq!(mesh.n_cells(), 64);
     assert_eq!(
         mesh.vertices,
-        eulerfsi::mesh::QuadMesh::square_pm1(3).vertices
+        eulerfsi::fem::mesh::QuadMesh::square_pm1(3).vertices
     );
     // the walls move with ±0.5 up to t = 2 (the step ending there included) and rest after
     let wall = |part: &str, t: f64| {
@@ -530,7 +530,7 @@ fn a_short_cylinder_shear_run_writes_the_shape_and_matches_the_suite() {
     let phi = first.point_array("phi").expect("phi written");
     let b11 = first.point_array("B11").expect("B written");
     assert!(first.point_array("B12").is_some() && first.point_array("B22").is_some());
-    assert!(first.point_array("velocity").is_some() && first.cell_array("p").is_some());
+    assert!(first.point_array("velocity").is_some() && first.cell_array("p_cell_centre").is_some());
     // B = I deep in the solid (φ < −ε), 0 far out in the fluid (thesis formulation)
     for (f, b) in phi.values.iter().zip(&b11.values) {
         if *f < -0.8 {
@@ -582,6 +582,65 @@ fn the_blended_formulation_runs_from_a_scene() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// The pressure written for ParaView is the physical one, p = p̃ + ½ G tr S: a disk at rest
+/// (walls at rest, `thesis`, sharp B = I inside, 0 outside) has p̃ = 0 exactly and p = G = 4
+/// in the cells well inside the solid, 0 well outside.
+#[test]
+fn the_elastic_pressure_output_is_the_physical_pressure() {
+    let out = scratch_dir("elastic-pressure");
+    let scene = load_str(
+        ELASTIC,
+        "rest",
+        "x.toml",
+        None,
+        &[
+            "level=3".into(),
+            "physics.formulation=\"thesis-sharp\"".into(),
+            r#"boundary.top={ type = "no-slip" }"#.into(),
+            r#"boundary.bottom={ type = "no-slip" }"#.into(),
+            r#"output.fields=["pressure"]"#.into(),
+        ],
+    )
+    .unwrap();
+    let summary = run(
+        &scene,
+        &RunOptions {
+            out: out.clone(),
+            progress: false,
+            verbose: false,
+        },
+    )
+    .unwrap();
+    assert!(summary.failure.is_none(), "{:?}", summary.failure);
+    let pvd = read_pvd(out.join("rest.pvd")).unwrap();
+    let last = read_vtu(out.join(&pvd.last().unwrap().1)).unwrap();
+    let p = last.cell_array("p_cell_centre").expect("cell pressure");
+    let (mut inside, mut outside) = (0, 0);
+    for c in 0..last.types.len() {
+        let pts = last.cell_points(c);
+        let centre = last.points[pts[8]];
+        let r = centre[0].hypot(centre[1]);
+        if r < 0.3 {
+            assert!(
+                (p.values[c] - 4.0).abs() < 1e-12,
+                "cell at r = {r}: p = {}",
+                p.values[c]
+            );
+            inside += 1;
+        } else if r > 0.7 {
+            assert!(
+                p.values[c].abs() < 1e-12,
+                "cell at r = {r}: p = {}",
+                p.values[c]
+            );
+            outside += 1;
+        }
+    }
+    assert!(inside > 0 && outside > 0);
+    assert!(last.point_array("p").is_some());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn bad_elastic_inputs_name_the_key() {
     assert!(load(ELASTIC).is_ok());
@@ -603,10 +662,6 @@ fn bad_elastic_inputs_name_the_key() {
             "scenes/x.toml: solid[0].radius: must be positive, got -0.5",
         ),
         (
-            ELASTIC.replace("t-end = 0.2", "t-end = 0.2\n[time.adaptive]\ndt-min = 0.01"),
-            "scenes/x.toml: time.adaptive: model \"elastic\" runs with a fixed dt; remove [time.adaptive]",
-        ),
-        (
             ELASTIC.replace("[[diagnostics]]", "[level-set]\nreinitialisation = \"clipping\"\nlambda = 1\n[[diagnostics]]"),
             "scenes/x.toml: level-set.lambda: only reinitialisation \"implicit\" takes lambda",
         ),
@@ -624,7 +679,7 @@ fn bad_elastic_inputs_name_the_key() {
         ),
         (
             format!("{GOOD}[[diagnostics]]\ntype = \"shape\"\n"),
-            "scenes/x.toml: diagnostics[0].type: \"shape\" measures the solids of model \"elastic\"; this scene has none",
+            "scenes/x.toml: diagnostics[0].type: \"shape\" measures the solids of model \"elastic\" or \"transport\"; this scene has none",
         ),
         (
             format!("{GOOD}[output]\nfields = [\"velocity\", \"phi\"]\n"),
@@ -632,11 +687,49 @@ fn bad_elastic_inputs_name_the_key() {
         ),
         (
             format!("{GOOD}[[solid]]\ncentre = [0.5, 0.5]\nradius = 0.1\n"),
-            "scenes/x.toml: solid: only model \"elastic\" takes this; the scene's model is \"navier-stokes\"",
+            "scenes/x.toml: solid: only models \"elastic\" and \"transport\" take this; the scene's model is \"navier-stokes\"",
+        ),
+        (
+            ELASTIC.replace("shear-modulus = 4", "shear-modulus = 4\nrelax-time = 0.5"),
+            "scenes/x.toml: physics.relax-time: only formulation \"blended\" relaxes B in the fluid; this scene's is \"thesis\"",
+        ),
+        (
+            ELASTIC.replace("shear-modulus = 4", "shear-modulus = 4\nformulation = \"blended\"\nrelax-time = -1"),
+            "scenes/x.toml: physics.relax-time: must be a positive time or \"none\", got -1",
+        ),
+        (
+            ELASTIC.replace("shear-modulus = 4", "shear-modulus = 4\nb-delta = 0.5"),
+            "scenes/x.toml: physics.b-delta: only b-stabilisation \"supg\" or \"streamline-diffusion\" takes b-delta",
+        ),
+        (
+            ELASTIC.replace("shear-modulus = 4", "shear-modulus = 4\nstress = \"isotropic\""),
+            "scenes/x.toml: physics.stress: unknown value \"isotropic\"; expected deviatoric or full",
+        ),
+        (
+            ELASTIC.replace("t-end = 0.2", "t-end = 0.2\nrannacher-at = [0.5]"),
+            "scenes/x.toml: time.rannacher-at[0]: must be a time in [t-start, t-end) = [0, 0.2), got 0.5",
+        ),
+        (
+            GOOD.replace("nu = 0.01", "nu = 0.01\nstress = \"full\""),
+            "scenes/x.toml: physics.stress: only model \"elastic\" takes this; the scene's model is \"navier-stokes\"",
         ),
     ];
     for (text, expected) in cases {
         assert_eq!(error_of(&text), expected);
+    }
+    // the model's choices with their parameters
+    for physics in [
+        "formulation = \"blended\"\nrelax-time = 0.5",
+        "formulation = \"blended\"\nrelax-time = \"none\"",
+        "stress = \"full\"",
+        "b-stabilisation = \"supg\"\nb-delta = 0.5",
+        "b-stabilisation = \"streamline-diffusion\"",
+    ] {
+        let text = ELASTIC.replace(
+            "shear-modulus = 4",
+            &format!("shear-modulus = 4\n{physics}"),
+        );
+        assert!(load(&text).is_ok(), "{physics}: {:?}", load(&text).err());
     }
     // the level-set methods with their parameters
     for (table, ok) in [
@@ -644,6 +737,10 @@ fn bad_elastic_inputs_name_the_key() {
         ("reinitialisation = \"brute-force\"\nsubdivisions = 4", true),
         ("reinitialisation = \"implicit\"\nlambda = 0.01", true),
         ("reinitialisation = \"clipping\"\nband = 0.2", true),
+        (
+            "stabilisation = \"streamline-diffusion\"\ndelta = 0.5",
+            true,
+        ),
         ("delta = 0.5", false),
     ] {
         let text = ELASTIC.replace(

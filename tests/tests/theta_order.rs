@@ -1,8 +1,8 @@
-//! θ-scheme orders on a small case (issue #3): the exact solution lies in Q2/P1disc in
+//! θ-scheme orders on a small case: the exact solution lies in Q2/P1disc in
 //! space, so the error at T is the time error alone; orders fitted from 5 and 10 steps to
 //! T = 1 must reach BE ≥ 0.9, CN ≥ 1.9, FS ≥ 1.9 (and stay below order + 0.5).
 
-use eulerfsi::time_scheme::TimeScheme;
+use eulerfsi::time::scheme::TimeScheme;
 use eulerfsi_harness::suites::theta_order::{run, ThetaOrderConfig};
 
 #[test]

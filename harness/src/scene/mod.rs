@@ -1,4 +1,4 @@
-//! Scene files (issue #3): a flow problem described in TOML, checked and compiled here, run
+//! Scene files: a flow problem described in TOML, checked and compiled here, run
 //! by [`run`].
 //!
 //! ```toml
@@ -11,16 +11,26 @@
 //! y = [0, 1]
 //! cells = [4, 1]                 # annulus: r-inner, r-outer, cells = [sectors, rings]
 //!
+//! periodic = ["left", "right"]   # optional: two parts identified by a translation (every
+//!                                #   field periodic; they take no [boundary] entry)
+//!
+//! [mesh.curves]                  # gmsh only: exact curves of physical groups, used at
+//! cylinder = { circle = { centre = [1, 0.5], radius = 0.2 } }   # every level (boundary
+//! wall = { line = { from = [0, 0], to = [2, 0] } }             # nodes and nearby cells)
+//!
 //! [physics]
 //! model = "navier-stokes"        # or "stokes", or "elastic" (below)
 //! nu = 0.1                       # kinematic viscosity
 //! rho = 1                        # density: scales the reported pressures and forces
 //! viscous = "gradient"           # or "symmetric" (2ν D(u):D(v))
 //!
-//! # model = "elastic" (SPEC §1, issue #4) also takes:
+//! # model = "elastic" (SPEC §1) also takes:
 //! #   shear-modulus = 4            # G of the neo-Hookean solid (required)
 //! #   formulation = "thesis"       # | "thesis-sharp" | "blended"
 //! #   epsilon-cells = 1.5          # smoothing width in cells (ε = epsilon-cells·h)
+//! #   stress = "deviatoric"        # | "full" (the thesis' G·B in the momentum equation)
+//! #   relax-time = 0.2             # blended: B → I in the fluid beyond ε (| "none")
+//! #   b-stabilisation = "galerkin" # | "supg" | "streamline-diffusion" (b-delta = 1)
 //! # and needs at least one
 //! # [[solid]]
 //! # centre = [0, 0]
@@ -30,6 +40,9 @@
 //! # reinitialisation = "none"      # | "brute-force" (subdivisions = 8)
 //! #                                #   | "clipping" (band = 0.2) | "implicit" (lambda = 0.01)
 //!
+//! [body-force]                   # optional, flow models: f(x, y, t) per unit mass
+//! f = ["1", "0"]
+//!
 //! [parameters]                   # names usable in every formula
 //! Um = 1.5
 //!
@@ -38,18 +51,22 @@
 //! top = { type = "no-slip" }
 //! right = { type = "do-nothing" }
 //!
-//! [initial]                      # type = rest | formula (u = [..]) | steady
+//! [initial]                      # type = rest | formula (u = [..]) | steady | checkpoint (file)
 //! type = "rest"
 //!
 //! [time]                         # no [time] table: a steady scene
 //! scheme = "fs"                  # be | cn | fs | theta (with theta = 0.6)
 //! dt = 0.01
 //! t-end = 1.0
+//! rannacher-at = [0]             # optional: steps starting at data jumps (cn: 2 BE half steps)
 //! [time.adaptive]                # optional: dt-min, dt-max, grow, shrink,
 //! dt-min = 1e-4                  #   fast-iterations, slow-iterations
 //!
 //! [newton]                       # max-iterations, abs-tol, rel-tol, max-halvings,
-//! max-iterations = 25            #   linear-solver, jacobian-reuse (0.3: keep the LU while ‖R‖ drops 3×)
+//! max-iterations = 25            #   linear-solver, jacobian-reuse (0.3: keep the LU while ‖R‖ drops 3×),
+//!                                #   krylov (e.g. 20: FGMRES on the kept LU instead of refactorising,
+//!                                #   up to 20 iterations; with jacobian-reuse: chord steps first;
+//!                                #   default 0 = off)
 //!
 //! [output]
 //! every = 10                     # VTK every N steps, or dt = 0.1 (time between outputs)
@@ -57,6 +74,7 @@
 //!
 //! [[diagnostics]]                # columns of the CSV/JSON time series
 //! type = "force"                 # force | pressure-difference | probe | l2-error | shape
+//!                                #   | solids (each solid's shape, and min_gap)
 //! boundary = "cylinder"
 //! columns = ["cd", "cl"]
 //! coefficient = { u-mean = "2*Um/3", length = 0.1 }   # C = 2F/(ρ Ū² L)
@@ -64,24 +82,26 @@
 //!
 //! Every error names the file, the key (dotted path) and what was expected.
 
+pub mod checkpoint;
+pub mod corners;
 pub mod formula;
 pub mod run;
+pub mod validate;
 
 use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use eulerfsi::elastic::Formulation;
-use eulerfsi::level_set::{Disk, Reinitialisation, Stabilisation};
-use eulerfsi::mesh::QuadMesh;
-use eulerfsi::navier_stokes::ViscousForm;
-use eulerfsi::time_scheme::TimeScheme;
+use eulerfsi::fem::mesh::QuadMesh;
+use eulerfsi::flow::navier_stokes::ViscousForm;
+use eulerfsi::solid::level_set::{Disk, Reinitialisation, Stabilisation};
+use eulerfsi::time::scheme::TimeScheme;
 use serde::{Deserialize, Deserializer};
 
 use formula::{Formula, FormulaError, VectorFormula};
 
 /// The scenes shipped with the binary (`harness/scenes/*.toml`).
-pub const BUILTIN: [(&str, &str); 6] = [
+pub const BUILTIN: [(&str, &str); 9] = [
     ("dfg-2d1", include_str!("../../scenes/dfg-2d1.toml")),
     ("dfg-2d2", include_str!("../../scenes/dfg-2d2.toml")),
     ("lid-cavity", include_str!("../../scenes/lid-cavity.toml")),
@@ -93,6 +113,18 @@ pub const BUILTIN: [(&str, &str); 6] = [
     (
         "cylinder-shear",
         include_str!("../../scenes/cylinder-shear.toml"),
+    ),
+    (
+        "couette-race",
+        include_str!("../../scenes/couette-race.toml"),
+    ),
+    (
+        "two-balls-shear",
+        include_str!("../../scenes/two-balls-shear.toml"),
+    ),
+    (
+        "two-balls-shear-periodic",
+        include_str!("../../scenes/two-balls-shear-periodic.toml"),
     ),
 ];
 
@@ -137,7 +169,14 @@ pub struct SceneFile {
     pub physics: PhysicsTable,
     #[serde(default)]
     pub parameters: BTreeMap<String, f64>,
+    /// Every boundary part's velocity condition (the flow and elastic models; the
+    /// transport model has none).
+    #[serde(default)]
     pub boundary: BTreeMap<String, BoundaryTable>,
+    /// `model = "transport"`: the given velocity u(x, y, t).
+    pub velocity: Option<VelocityTable>,
+    /// `[body-force]`: a force per unit mass in the momentum equation (the flow models).
+    pub body_force: Option<BodyForceTable>,
     #[serde(default)]
     pub initial: InitialTable,
     pub time: Option<TimeTable>,
@@ -152,6 +191,21 @@ pub struct SceneFile {
     pub solid: Vec<SolidTable>,
     /// Level-set transport and reinitialisation (`model = "elastic"` only).
     pub level_set: Option<LevelSetTable>,
+}
+
+/// `[velocity]` of `model = "transport"`: u = (u[0], u[1]) by formulas in x, y, t.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct VelocityTable {
+    pub u: [Expr; 2],
+}
+
+/// `[body-force]`: f = (f[0], f[1]) per unit mass by formulas in x, y, t (what drives a
+/// periodic channel, which has no inflow).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct BodyForceTable {
+    pub f: [Expr; 2],
 }
 
 /// `[[solid]]`: an elastic disk, at rest and unstrained at the start (SPEC §1).
@@ -186,6 +240,18 @@ pub enum StabilisationName {
     #[default]
     Galerkin,
     Supg,
+    StreamlineDiffusion,
+}
+
+impl StabilisationName {
+    /// The solver's stabilisation with parameter δ.
+    pub fn with_delta(self, delta: f64) -> Stabilisation {
+        match self {
+            Self::Galerkin => Stabilisation::Galerkin,
+            Self::Supg => Stabilisation::Supg { delta },
+            Self::StreamlineDiffusion => Stabilisation::StreamlineDiffusion { delta },
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
@@ -209,6 +275,50 @@ pub struct MeshTable {
     pub cells: Option<[usize; 2]>,
     pub r_inner: Option<f64>,
     pub r_outer: Option<f64>,
+    /// `[mesh.curves]`: exact curves attached to physical groups of a Gmsh mesh, by name.
+    #[serde(default)]
+    pub curves: BTreeMap<String, CurveTable>,
+    /// Two boundary parts identified by a translation (`eulerfsi::fem::periodic`): every
+    /// field periodic between them; they take no boundary condition.
+    pub periodic: Option<[String; 2]>,
+}
+
+/// One entry of `[mesh.curves]`: `{ circle = { centre, radius } }` or
+/// `{ line = { from, to } }`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub enum CurveTable {
+    Circle(CircleTable),
+    Line(LineTable),
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CircleTable {
+    pub centre: [f64; 2],
+    pub radius: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LineTable {
+    pub from: [f64; 2],
+    pub to: [f64; 2],
+}
+
+impl CurveTable {
+    pub fn curve(&self) -> eulerfsi::fem::mesh::Curve {
+        match self {
+            Self::Circle(c) => eulerfsi::fem::mesh::Curve::Circle {
+                centre: c.centre,
+                radius: c.radius,
+            },
+            Self::Line(l) => eulerfsi::fem::mesh::Curve::Line {
+                from: l.from,
+                to: l.to,
+            },
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -226,7 +336,8 @@ pub struct PhysicsTable {
     pub model: Model,
     #[serde(default = "one")]
     pub rho: f64,
-    pub nu: f64,
+    /// Required by the flow and elastic models; the transport model has no fluid.
+    pub nu: Option<f64>,
     #[serde(default)]
     pub viscous: ViscousForm,
     /// G of the neo-Hookean solid (`model = "elastic"` only).
@@ -235,51 +346,39 @@ pub struct PhysicsTable {
     pub formulation: Option<FormulationName>,
     /// Width of the smoothed transitions in cells (`model = "elastic"` only; default 1.5).
     pub epsilon_cells: Option<f64>,
+    /// How the solid stress enters the momentum equation (`model = "elastic"` only).
+    pub stress: Option<StressName>,
+    /// `blended` only: the fluid relaxation time τ_r, or "none".
+    pub relax_time: Option<RelaxTime>,
+    /// Stabilisation of the B equation (`model = "elastic"` only; default galerkin).
+    pub b_stabilisation: Option<StabilisationName>,
+    /// δ of the B stabilisation (default 1).
+    pub b_delta: Option<f64>,
 }
 
-/// The formulations of the elastic model (SPEC §1), as `suites::cylinder_shear` sets them
-/// up: `thesis` (B = I in the solid, 0 in the fluid, the initial jump smoothed over
-/// ε = epsilon-cells·h), `thesis-sharp` (the same with the thesis' sharp nodal jump),
-/// `blended` (Sugiyama et al.: σ_s = H_ε(φ) G (B − I), ε = epsilon-cells·h, B relaxed to I in
-/// the fluid over one Δt).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
+/// `physics.stress`: [`eulerfsi::solid::elastic::StressForm`].
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum FormulationName {
-    #[default]
-    Thesis,
-    ThesisSharp,
-    Blended,
+pub enum StressName {
+    Deviatoric,
+    Full,
 }
 
-impl FormulationName {
-    /// By the name used in scene files and on the command line.
-    pub fn from_name(name: &str) -> Option<Self> {
-        match name {
-            "thesis" => Some(Self::Thesis),
-            "thesis-sharp" => Some(Self::ThesisSharp),
-            "blended" => Some(Self::Blended),
-            _ => None,
-        }
-    }
-
-    /// The solver's formulation and the width of the initial B transition, for the
-    /// smoothing width `epsilon` (blended H_ε), the initial-B width `initial_b_width` of
-    /// `thesis` (0 for `thesis-sharp`: the thesis' nodal jump) and the step `dt` (B relaxes
-    /// to I in the fluid within about one step, module doc of `eulerfsi::elastic`).
-    pub fn setup(self, epsilon: f64, initial_b_width: f64, dt: f64) -> (Formulation, f64) {
-        match self {
-            Self::Thesis => (Formulation::Thesis, initial_b_width),
-            Self::ThesisSharp => (Formulation::Thesis, 0.0),
-            Self::Blended => (
-                Formulation::Blended {
-                    epsilon,
-                    relax_time: dt,
-                },
-                initial_b_width,
-            ),
-        }
-    }
+/// `physics.relax-time`: a positive time or "none".
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum RelaxTime {
+    Time(f64),
+    Word(NoRelaxation),
 }
+
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NoRelaxation {
+    None,
+}
+
+pub use crate::setups::formulation::FormulationName;
 
 fn one() -> f64 {
     1.0
@@ -293,6 +392,20 @@ pub enum Model {
     Stokes,
     /// Navier–Stokes with elastic particles on the same mesh: u, p, B, φ (SPEC §1).
     Elastic,
+    /// The level set φ alone, carried by a given velocity (`[velocity]`): no pressure, no
+    /// flow (thesis §3.2).
+    Transport,
+}
+
+impl Model {
+    pub fn name(self) -> &'static str {
+        match self {
+            Model::NavierStokes => "navier-stokes",
+            Model::Stokes => "stokes",
+            Model::Elastic => "elastic",
+            Model::Transport => "transport",
+        }
+    }
 }
 
 /// A formula as written: a string, or a plain number.
@@ -329,22 +442,36 @@ impl<'de> Deserialize<'de> for Expr {
 pub enum BoundaryTable {
     /// u = (u[0], u[1]) given by formulas in x, y, t.
     Dirichlet { u: [Expr; 2] },
-    /// u = 0.
-    NoSlip,
+    /// u = 0. (`{}`: a struct variant, so that a stray key such as `u` is an error.)
+    NoSlip {},
     /// The natural outflow condition of the viscous form.
-    DoNothing,
+    DoNothing {},
 }
 
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Deserialize)]
 #[serde(tag = "type", deny_unknown_fields, rename_all = "kebab-case")]
 pub enum InitialTable {
-    /// u = 0 (the Dirichlet values set on the boundary).
-    #[default]
-    Rest,
+    /// u = 0 (the Dirichlet values set on the boundary). (`{}`: a struct variant, so that a
+    /// stray key is an error.)
+    Rest {},
     /// u(x, y, t₀) by formulas.
     Formula { u: [Expr; 2] },
-    /// The steady flow with the boundary data at t₀, solved first.
-    Steady,
+    /// The steady flow with the boundary data at t₀, solved first (by exact Newton), after
+    /// the steady flows at the viscosities of `continuation` (largest first) when Newton
+    /// from rest would not converge at the scene's ν.
+    Steady {
+        #[serde(default)]
+        continuation: Vec<f64>,
+    },
+    /// The state a run saved (`NAME.checkpoint`, [`checkpoint`]), path relative to the
+    /// scene file: the run continues from its time.
+    Checkpoint { file: String },
+}
+
+impl Default for InitialTable {
+    fn default() -> Self {
+        Self::Rest {}
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -367,6 +494,10 @@ pub struct TimeTable {
     pub t_start: f64,
     pub t_end: f64,
     pub adaptive: Option<AdaptiveTable>,
+    /// Times at which the data jump (e.g. walls that start or stop): the step starting
+    /// there is two backward Euler half steps (Rannacher's start-up) when the scheme is cn.
+    #[serde(default)]
+    pub rannacher_at: Vec<f64>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -397,6 +528,17 @@ pub struct NewtonTable {
     /// per iteration; 0 = exact Newton (a fresh Jacobian every iteration).
     #[serde(default)]
     pub jacobian_reuse: f64,
+    /// Krylov acceleration (default 0 = off): Newton steps solve the current Jacobian by FGMRES
+    /// preconditioned by the kept factorisation, refactorising when FGMRES needs more than
+    /// this many iterations; 0 = off (exact Newton, or chord steps with `jacobian-reuse`).
+    /// With `jacobian-reuse` too, chord steps come first while they contract by that
+    /// factor, and FGMRES replaces the refactorisation after a change of Δt or θ.
+    #[serde(default = "NewtonTable::default_krylov")]
+    pub krylov: usize,
+    /// Start each step's Newton from the linear extrapolation of the last two states (the
+    /// flow models, one-sub-step schemes).
+    #[serde(default)]
+    pub extrapolate: bool,
 }
 
 impl NewtonTable {
@@ -415,6 +557,14 @@ impl NewtonTable {
     fn default_linear_solver() -> String {
         "faer+sc".into()
     }
+    /// Off by default: on the dfg-2d2 scene at level 1 (t ≤ 2, Δt = 0.01, jacobian-reuse
+    /// 0.5, a loaded machine) Krylov 20 made Crank–Nicolson slower (21.2 s against 16.3 s)
+    /// and Fractional-Step-θ only a little faster (41.6 s against 46.6 s): the chord steps
+    /// on the foreign factorisation keep contracting, so FGMRES rarely takes over. It also
+    /// changes Newton's iterates, so the default keeps every scene's numbers as they were.
+    fn default_krylov() -> usize {
+        0
+    }
 }
 
 impl Default for NewtonTable {
@@ -426,6 +576,8 @@ impl Default for NewtonTable {
             max_halvings: Self::default_max_halvings(),
             linear_solver: Self::default_linear_solver(),
             jacobian_reuse: 0.0,
+            krylov: Self::default_krylov(),
+            extrapolate: false,
         }
     }
 }
@@ -509,7 +661,16 @@ pub enum DiagnosticTable {
     L2Error { name: String, u: [Expr; 2] },
     /// The solids' shape (elastic model): [`SHAPE_COLUMNS`].
     Shape {},
+    /// Each solid's shape ([`eulerfsi::solid::solids`]): [`SOLID_COLUMNS`] with the
+    /// solid's number (1, 2, … in the order of `[[solid]]`), `min_gap`, the closest
+    /// approach of two disks' interfaces, and `curves`, the closed interface curves found
+    /// (more than the disks: stray pieces of solid).
+    Solids {},
 }
+
+/// The columns of `type = "solids"` per solid, suffixed `_1`, `_2`, …: its area, centroid,
+/// Taylor deformation (second moments) and largest radius deviation from its own radius.
+pub const SOLID_COLUMNS: [&str; 5] = ["area", "cx", "cy", "taylor_d", "radius_dev"];
 
 /// The columns of `type = "shape"`: the solid area ∫ H(−φ), its error in % against π Σ r²,
 /// the centroid, the Taylor deformation D = (L − B)/(L + B) of the longest closed interface
@@ -532,6 +693,22 @@ impl DiagnosticTable {
             | DiagnosticTable::Probe { name, .. }
             | DiagnosticTable::L2Error { name, .. } => vec![name.clone()],
             DiagnosticTable::Shape {} => SHAPE_COLUMNS.map(String::from).to_vec(),
+            DiagnosticTable::Solids {} => Vec::new(),
+        }
+    }
+
+    /// The CSV columns with `solids` solids in the scene (`type = "solids"` has a group
+    /// per solid).
+    pub fn columns_with(&self, solids: usize) -> Vec<String> {
+        match self {
+            DiagnosticTable::Solids {} => {
+                let mut out: Vec<String> = (1..=solids)
+                    .flat_map(|i| SOLID_COLUMNS.map(|c| format!("{c}_{i}")))
+                    .collect();
+                out.extend(["min_gap".into(), "curves".into()]);
+                out
+            }
+            _ => self.columns(),
         }
     }
 }
@@ -568,7 +745,12 @@ pub enum BoundaryCondition {
 pub enum InitialState {
     Rest,
     Formula(VectorFormula),
-    Steady,
+    /// The steady flow, after the steady flows at these viscosities (a continuation).
+    Steady {
+        continuation: Vec<f64>,
+    },
+    /// A checkpoint file (resolved against the scene's folder; it exists).
+    Checkpoint(PathBuf),
 }
 
 /// A diagnostic, checked against the mesh and with its formulas compiled.
@@ -596,6 +778,7 @@ pub enum Diagnostic {
         exact: VectorFormula,
     },
     Shape,
+    Solids,
 }
 
 /// The elastic model of a scene, checked (`model = "elastic"`).
@@ -604,6 +787,19 @@ pub struct ElasticModel {
     pub shear_modulus: f64,
     pub formulation: FormulationName,
     pub epsilon_cells: f64,
+    pub stress_form: eulerfsi::solid::elastic::StressForm,
+    /// `blended`'s fluid relaxation time (None: no relaxation).
+    pub relax_time: Option<f64>,
+    pub b_stabilisation: Stabilisation,
+    pub disks: Vec<Disk>,
+    pub stabilisation: Stabilisation,
+    pub reinitialisation: Reinitialisation,
+}
+
+/// The transport model of a scene, checked (`model = "transport"`).
+#[derive(Debug, Clone)]
+pub struct TransportModel {
+    pub velocity: VectorFormula,
     pub disks: Vec<Disk>,
     pub stabilisation: Stabilisation,
     pub reinitialisation: Reinitialisation,
@@ -616,7 +812,9 @@ pub struct TimeStepping {
     pub dt: f64,
     pub t_start: f64,
     pub t_end: f64,
-    pub adaptive: Option<eulerfsi::step_control::StepControl>,
+    pub adaptive: Option<eulerfsi::time::step_control::StepControl>,
+    /// `[time] rannacher-at`: the steps that start at these times use Rannacher's start-up.
+    pub discontinuities: Vec<f64>,
 }
 
 /// A scene ready to run.
@@ -626,6 +824,11 @@ pub struct Scene {
     pub name: String,
     /// Where it came from, for messages.
     pub source: String,
+    /// The scene file on disk (None: built in), which a run must never overwrite.
+    pub path: Option<PathBuf>,
+    /// What the user should know but that does not stop the run (boundary parts whose
+    /// data disagree at a shared node, [`corners`]); `eulerfsi run` prints them.
+    pub warnings: Vec<String>,
     pub file: SceneFile,
     pub coarse_mesh: QuadMesh,
     /// One condition per boundary part of the mesh, in the mesh's order.
@@ -635,6 +838,12 @@ pub struct Scene {
     pub diagnostics: Vec<Diagnostic>,
     /// `Some` for `model = "elastic"`.
     pub elastic: Option<ElasticModel>,
+    /// `Some` for `model = "transport"`.
+    pub transport: Option<TransportModel>,
+    /// ν (0 for the transport model, which has no fluid).
+    pub nu: f64,
+    /// `[body-force]` (flow models).
+    pub body_force: Option<VectorFormula>,
 }
 
 impl Scene {
@@ -644,13 +853,26 @@ impl Scene {
     pub fn level(&self) -> usize {
         self.file.level
     }
-    /// All diagnostic columns in order.
+    /// All diagnostic columns in order; `force_t` (the time the forces of a step belong
+    /// to, `eulerfsi::flow::steady::forces`) before the first force.
     pub fn diagnostic_columns(&self) -> Vec<String> {
-        self.file
-            .diagnostics
-            .iter()
-            .flat_map(DiagnosticTable::columns)
-            .collect()
+        let mut out = Vec::new();
+        for d in &self.file.diagnostics {
+            if matches!(d, DiagnosticTable::Force { .. }) && !out.iter().any(|c| c == "force_t") {
+                out.push("force_t".to_string());
+            }
+            out.extend(d.columns_with(self.file.solid.len()));
+        }
+        out
+    }
+
+    /// The solids of the elastic or transport model (none for the flow models).
+    pub fn disks(&self) -> &[Disk] {
+        match (&self.elastic, &self.transport) {
+            (Some(m), _) => &m.disks,
+            (_, Some(m)) => &m.disks,
+            _ => &[],
+        }
     }
 }
 
@@ -680,7 +902,9 @@ pub fn load_path(path: &Path, sets: &[String]) -> Result<Scene, SceneError> {
     let name = path
         .file_stem()
         .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
-    load_str(&text, &name, &file, path.parent(), sets)
+    let mut scene = load_str(&text, &name, &file, path.parent(), sets)?;
+    scene.path = Some(path.to_path_buf());
+    Ok(scene)
 }
 
 /// Parses, applies the overrides, checks and compiles a scene. `dir` resolves relative
@@ -748,7 +972,7 @@ fn schema_error(file: &str, e: serde_path_to_error::Error<toml::de::Error>) -> S
         let expected = rest
             .split_once(", expected ")
             .map(|(_, e)| format!("; expected {e}"))
-            .unwrap_or_else(|| "; this table takes no keys".to_string());
+            .unwrap_or_else(|| "; this type takes no keys besides `type`".to_string());
         match quoted(rest) {
             // the path already ends with the unknown key
             Some(f) if path == f || path.ends_with(&format!(".{f}")) => {
@@ -893,22 +1117,35 @@ fn compile(
         Formula::constant(&e.0, params).map_err(|err| formula_error(key.to_string(), err))
     };
 
-    if file.level > 8 {
-        return Err(bad(
-            "level",
-            format!(
-                "level {} is beyond what this machine can hold (at most 8)",
-                file.level
-            ),
-        ));
+    // the size first: a coarse mesh or a level that cannot fit is refused before the
+    // coarse mesh is built
+    if let Some(cells) = validate::coarse_cells(&file.mesh) {
+        validate::check_size(&file, source, cells)?;
     }
     let physics = &file.physics;
-    if !(physics.nu > 0.0 && physics.nu.is_finite()) {
-        return Err(bad(
-            "physics.nu",
-            format!("must be positive, got {}", physics.nu),
-        ));
-    }
+    let is_transport = physics.model == Model::Transport;
+    let nu = match (physics.nu, is_transport) {
+        (Some(_), true) => {
+            return Err(bad(
+                "physics.nu",
+                "model \"transport\" has no fluid; remove nu".into(),
+            ))
+        }
+        (None, true) => 0.0,
+        (None, false) => {
+            return Err(bad(
+                "physics.nu",
+                format!(
+                    "missing required key (model \"{}\" needs the viscosity)",
+                    physics.model.name()
+                ),
+            ))
+        }
+        (Some(nu), false) if nu > 0.0 && nu.is_finite() => nu,
+        (Some(nu), false) => {
+            return Err(bad("physics.nu", format!("must be positive, got {nu}")));
+        }
+    };
     if !(physics.rho > 0.0 && physics.rho.is_finite()) {
         return Err(bad(
             "physics.rho",
@@ -916,13 +1153,43 @@ fn compile(
         ));
     }
 
-    let coarse_mesh = build_mesh(&file.mesh, source, dir)?;
+    let mut coarse_mesh = build_mesh(&file.mesh, source, dir)?;
+    validate::check_size(&file, source, coarse_mesh.n_cells() as f64)?;
+    if let Some([a, b]) = &file.mesh.periodic {
+        coarse_mesh
+            .set_periodic(a, b)
+            .map_err(|e| bad("mesh.periodic", e.to_string()))?;
+    }
+    let body_force = match &file.body_force {
+        None => None,
+        Some(_) if !matches!(physics.model, Model::NavierStokes | Model::Stokes) => {
+            return Err(bad(
+                "body-force",
+                format!(
+                    "only the flow models (\"stokes\", \"navier-stokes\") take a body force; the scene's model is \"{}\"",
+                    physics.model.name()
+                ),
+            ))
+        }
+        Some(f) => Some(vector("body-force.f", &f.f)?),
+    };
     let parts: Vec<&str> = coarse_mesh
         .boundary_parts
         .iter()
         .map(|p| p.name.as_str())
         .collect();
+    let periodic_part = |name: &str| {
+        coarse_mesh
+            .boundary_part(name)
+            .is_some_and(|i| coarse_mesh.is_periodic_part(i))
+    };
     for key in file.boundary.keys() {
+        if periodic_part(key) {
+            return Err(bad(
+                &format!("boundary.{key}"),
+                format!("part \"{key}\" is periodic (mesh.periodic): it takes no condition"),
+            ));
+        }
         if !parts.contains(&key.as_str()) {
             return Err(bad(
                 &format!("boundary.{key}"),
@@ -933,8 +1200,14 @@ fn compile(
             ));
         }
     }
+    if is_transport && !file.boundary.is_empty() {
+        return Err(bad(
+            "boundary",
+            "model \"transport\" has no velocity conditions: φ is held where [velocity] enters the domain; remove [boundary]".into(),
+        ));
+    }
     let mut boundary = Vec::new();
-    for part in &parts {
+    for part in parts.iter().filter(|p| !is_transport && !periodic_part(p)) {
         let key = format!("boundary.{part}");
         let bc = match file.boundary.get(*part) {
             None => {
@@ -942,30 +1215,59 @@ fn compile(
                     &key,
                     format!(
                         "missing condition for boundary part \"{part}\"; every part ({}) needs one",
-                        parts.join(", ")
+                        parts
+                            .iter()
+                            .filter(|p| !periodic_part(p))
+                            .copied()
+                            .collect::<Vec<_>>()
+                            .join(", ")
                     ),
                 ))
             }
             Some(BoundaryTable::Dirichlet { u }) => {
                 BoundaryCondition::Dirichlet(vector(&format!("{key}.u"), u)?)
             }
-            Some(BoundaryTable::NoSlip) => {
+            Some(BoundaryTable::NoSlip {}) => {
                 BoundaryCondition::Dirichlet(vector(&key, &[Expr("0".into()), Expr("0".into())])?)
             }
-            Some(BoundaryTable::DoNothing) => BoundaryCondition::DoNothing,
+            Some(BoundaryTable::DoNothing {}) => BoundaryCondition::DoNothing,
         };
         boundary.push((part.to_string(), bc));
     }
 
     let initial = match &file.initial {
-        InitialTable::Rest => InitialState::Rest,
+        InitialTable::Rest {} => InitialState::Rest,
         InitialTable::Formula { u } => InitialState::Formula(vector("initial.u", u)?),
-        InitialTable::Steady => InitialState::Steady,
+        InitialTable::Steady { continuation } => {
+            if let Some((i, nu)) = continuation
+                .iter()
+                .enumerate()
+                .find(|(_, nu)| !(**nu > 0.0 && nu.is_finite()))
+            {
+                return Err(bad(
+                    &format!("initial.continuation[{i}]"),
+                    format!("must be a positive viscosity, got {nu}"),
+                ));
+            }
+            InitialState::Steady {
+                continuation: continuation.clone(),
+            }
+        }
+        InitialTable::Checkpoint { file } => {
+            let path = dir.map_or_else(|| PathBuf::from(file), |d| d.join(file));
+            if !path.is_file() {
+                return Err(bad(
+                    "initial.file",
+                    format!("no checkpoint file {}", path.display()),
+                ));
+            }
+            InitialState::Checkpoint(path)
+        }
     };
 
     let time = match &file.time {
         None => {
-            if !matches!(file.initial, InitialTable::Rest) {
+            if !matches!(file.initial, InitialTable::Rest {}) {
                 return Err(bad(
                     "initial",
                     "a steady scene (no [time] table) has no initial state; remove [initial] or add [time]".into(),
@@ -975,7 +1277,17 @@ fn compile(
         }
         Some(t) => Some(time_stepping(t, source)?),
     };
+    if file.newton.extrapolate && !matches!(physics.model, Model::NavierStokes | Model::Stokes) {
+        return Err(bad(
+            "newton.extrapolate",
+            format!(
+                "only the flow models extrapolate the start of a step; the scene's model is \"{}\"",
+                physics.model.name()
+            ),
+        ));
+    }
     let elastic = elastic_model(&file, source)?;
+    let transport = transport_model(&file, source, &vector)?;
 
     let part_index = |key: &str, b: &str| {
         coarse_mesh.boundary_part(b).ok_or_else(|| {
@@ -992,7 +1304,7 @@ fn compile(
     let mut seen: Vec<String> = Vec::new();
     for (i, d) in file.diagnostics.iter().enumerate() {
         let key = format!("diagnostics[{i}]");
-        for c in d.columns() {
+        for c in d.columns_with(file.solid.len()) {
             if seen.contains(&c) || ["t", "step", "dt", "newton_iters"].contains(&c.as_str()) {
                 return Err(bad(
                     &key,
@@ -1003,6 +1315,14 @@ fn compile(
             }
             seen.push(c);
         }
+        if transport.is_some()
+            && !matches!(d, DiagnosticTable::Shape {} | DiagnosticTable::Solids {})
+        {
+            return Err(bad(
+                &format!("{key}.type"),
+                "model \"transport\" has only the \"shape\" and \"solids\" diagnostics (no flow to measure)".into(),
+            ));
+        }
         diagnostics.push(match d {
             DiagnosticTable::Force {
                 boundary,
@@ -1010,6 +1330,12 @@ fn compile(
                 coefficient,
             } => {
                 let part = part_index(&format!("{key}.boundary"), boundary)?;
+                if coarse_mesh.is_periodic_part(part) {
+                    return Err(bad(
+                        &format!("{key}.boundary"),
+                        format!("part \"{boundary}\" is periodic: no force acts on it"),
+                    ));
+                }
                 let scale = match coefficient {
                     None => 1.0,
                     Some(c) => {
@@ -1046,19 +1372,37 @@ fn compile(
                 name: name.clone(),
                 exact: vector(&format!("{key}.u"), u)?,
             },
-            DiagnosticTable::Shape {} if elastic.is_none() => {
+            DiagnosticTable::Shape {} if elastic.is_none() && transport.is_none() => {
                 return Err(bad(
                     &format!("{key}.type"),
-                    "\"shape\" measures the solids of model \"elastic\"; this scene has none"
+                    "\"shape\" measures the solids of model \"elastic\" or \"transport\"; this scene has none"
                         .into(),
                 ))
             }
             DiagnosticTable::Shape {} => Diagnostic::Shape,
+            DiagnosticTable::Solids {} if elastic.is_none() && transport.is_none() => {
+                return Err(bad(
+                    &format!("{key}.type"),
+                    "\"solids\" measures the solids of model \"elastic\" or \"transport\"; this scene has none"
+                        .into(),
+                ))
+            }
+            DiagnosticTable::Solids {} => Diagnostic::Solids,
         });
     }
 
     let out = &file.output;
-    if elastic.is_none() {
+    if let Some(i) = out
+        .fields
+        .iter()
+        .position(|f| transport.is_some() && *f != OutputFieldName::Phi)
+    {
+        return Err(bad(
+            &format!("output.fields[{i}]"),
+            "model \"transport\" writes only \"phi\"".into(),
+        ));
+    }
+    if elastic.is_none() && transport.is_none() {
         for (i, f) in out.fields.iter().enumerate() {
             if matches!(f, OutputFieldName::B | OutputFieldName::Phi) {
                 let which = if *f == OutputFieldName::B { "B" } else { "phi" };
@@ -1083,35 +1427,43 @@ fn compile(
             return Err(bad("output.dt", format!("must be positive, got {d}")));
         }
     }
-    if eulerfsi::linsolve::solver_by_name(
-        file.newton
-            .linear_solver
-            .strip_suffix("+sc")
-            .unwrap_or(&file.newton.linear_solver),
-    )
-    .is_err()
+    let solver = &file.newton.linear_solver;
+    let multigrid = eulerfsi::linsolve::multigrid::NAMES.contains(&solver.as_str());
+    if !multigrid
+        && eulerfsi::linsolve::solver_by_name(solver.strip_suffix("+sc").unwrap_or(solver)).is_err()
     {
         return Err(bad(
             "newton.linear-solver",
             format!(
-                "unknown linear solver \"{}\"; expected one of {} (optionally with +sc)",
+                "unknown linear solver \"{}\"; expected one of {} (the LU back ends optionally \
+                 with +sc)",
                 file.newton.linear_solver,
                 eulerfsi::linsolve::available_solvers().join(", ")
             ),
         ));
     }
 
-    Ok(Scene {
+    let scene = Scene {
         name: name.to_string(),
         source: source.to_string(),
+        path: None,
+        warnings: Vec::new(),
         coarse_mesh,
         boundary,
         initial,
         time,
         diagnostics,
         elastic,
+        transport,
+        nu,
+        body_force,
         file,
-    })
+    };
+    validate::check_scene(&scene)?;
+    let mut scene = scene;
+    let t0 = scene.time.as_ref().map_or(0.0, |t| t.t_start);
+    scene.warnings = corners::disagreements(&scene, t0);
+    Ok(scene)
 }
 
 /// The elastic model's keys: required and checked for `model = "elastic"`, rejected for
@@ -1120,22 +1472,28 @@ fn elastic_model(file: &SceneFile, source: &str) -> Result<Option<ElasticModel>,
     let bad = |key: &str, message: String| invalid(source, key, message);
     let physics = &file.physics;
     if physics.model != Model::Elastic {
-        let model = if physics.model == Model::Stokes {
-            "stokes"
-        } else {
-            "navier-stokes"
-        };
+        let model = physics.model.name();
+        let transport = physics.model == Model::Transport;
         let stray = [
             ("physics.shear-modulus", physics.shear_modulus.is_some()),
             ("physics.formulation", physics.formulation.is_some()),
             ("physics.epsilon-cells", physics.epsilon_cells.is_some()),
-            ("solid", !file.solid.is_empty()),
-            ("level-set", file.level_set.is_some()),
+            ("physics.stress", physics.stress.is_some()),
+            ("physics.relax-time", physics.relax_time.is_some()),
+            ("physics.b-stabilisation", physics.b_stabilisation.is_some()),
+            ("physics.b-delta", physics.b_delta.is_some()),
+            ("solid", !file.solid.is_empty() && !transport),
+            ("level-set", file.level_set.is_some() && !transport),
         ];
         if let Some((key, _)) = stray.iter().find(|(_, present)| *present) {
+            let takers = if key.starts_with("physics") {
+                "model \"elastic\" takes"
+            } else {
+                "models \"elastic\" and \"transport\" take"
+            };
             return Err(bad(
                 key,
-                format!("only model \"elastic\" takes this; the scene's model is \"{model}\""),
+                format!("only {takers} this; the scene's model is \"{model}\""),
             ));
         }
         return Ok(None);
@@ -1146,10 +1504,12 @@ fn elastic_model(file: &SceneFile, source: &str) -> Result<Option<ElasticModel>,
             "missing required key (model \"elastic\" needs G of the solid)".into(),
         )
     })?;
-    if !(g > 0.0 && g.is_finite()) {
+    // G = 0 is allowed: the control run of a sweep (the disk is then a passive fluid
+    // region, B still transported)
+    if !(g >= 0.0 && g.is_finite()) {
         return Err(bad(
             "physics.shear-modulus",
-            format!("must be positive, got {g}"),
+            format!("must be ≥ 0 (0: no elastic stress, the control run), got {g}"),
         ));
     }
     let epsilon_cells = physics.epsilon_cells.unwrap_or(1.5);
@@ -1159,10 +1519,84 @@ fn elastic_model(file: &SceneFile, source: &str) -> Result<Option<ElasticModel>,
             format!("must be positive, got {epsilon_cells}"),
         ));
     }
+    let formulation = physics.formulation.unwrap_or_default();
+    let relax_time = match physics.relax_time {
+        _ if formulation != FormulationName::Blended => {
+            if physics.relax_time.is_some() {
+                return Err(bad(
+                    "physics.relax-time",
+                    format!(
+                        "only formulation \"blended\" relaxes B in the fluid; this scene's is \"{}\"",
+                        formulation.name()
+                    ),
+                ));
+            }
+            None
+        }
+        None => crate::setups::formulation::DEFAULT_RELAX_TIME,
+        Some(RelaxTime::Word(NoRelaxation::None)) => None,
+        Some(RelaxTime::Time(t)) if t > 0.0 && t.is_finite() => Some(t),
+        Some(RelaxTime::Time(t)) => {
+            return Err(bad(
+                "physics.relax-time",
+                format!("must be a positive time or \"none\", got {t}"),
+            ))
+        }
+    };
+    let b_name = physics.b_stabilisation.unwrap_or_default();
+    if physics.b_delta.is_some() && b_name == StabilisationName::Galerkin {
+        return Err(bad(
+            "physics.b-delta",
+            "only b-stabilisation \"supg\" or \"streamline-diffusion\" takes b-delta".into(),
+        ));
+    }
+    let b_delta = physics.b_delta.unwrap_or(1.0);
+    if !(b_delta > 0.0 && b_delta.is_finite()) {
+        return Err(bad(
+            "physics.b-delta",
+            format!("must be positive, got {b_delta}"),
+        ));
+    }
+    let b_stabilisation = b_name.with_delta(b_delta);
+    let stress_form = match physics.stress {
+        None | Some(StressName::Deviatoric) => eulerfsi::solid::elastic::StressForm::Deviatoric,
+        Some(StressName::Full) => eulerfsi::solid::elastic::StressForm::Full,
+    };
+    let disks = solid_disks(file, source)?;
+    unsteady_from_rest(file, source)?;
+    for (i, d) in file.diagnostics.iter().enumerate() {
+        if matches!(d, DiagnosticTable::Force { .. }) {
+            return Err(bad(
+                &format!("diagnostics[{i}].type"),
+                "\"force\" is the volume force of the flow models; model \"elastic\" does not have it"
+                    .into(),
+            ));
+        }
+    }
+    let (stabilisation, reinitialisation) = level_set_methods(file, source)?;
+    Ok(Some(ElasticModel {
+        shear_modulus: g,
+        formulation,
+        epsilon_cells,
+        stress_form,
+        relax_time,
+        b_stabilisation,
+        disks,
+        stabilisation,
+        reinitialisation,
+    }))
+}
+
+/// The `[[solid]]` disks (at least one) of the elastic and transport models.
+fn solid_disks(file: &SceneFile, source: &str) -> Result<Vec<Disk>, SceneError> {
+    let bad = |key: &str, message: String| invalid(source, key, message);
     if file.solid.is_empty() {
         return Err(bad(
             "solid",
-            "model \"elastic\" needs at least one [[solid]] with centre = [x, y] and radius".into(),
+            format!(
+                "model \"{}\" needs at least one [[solid]] with centre = [x, y] and radius",
+                file.physics.model.name()
+            ),
         ));
     }
     let mut disks = Vec::new();
@@ -1184,33 +1618,44 @@ fn elastic_model(file: &SceneFile, source: &str) -> Result<Option<ElasticModel>,
             radius: s.radius,
         });
     }
-    let Some(time) = &file.time else {
-        return Err(bad(
+    Ok(disks)
+}
+
+/// The elastic and transport models are unsteady and start from their solids' initial
+/// state: `[time]` is required and `[initial]` has nothing to say.
+fn unsteady_from_rest(file: &SceneFile, source: &str) -> Result<(), SceneError> {
+    let model = file.physics.model.name();
+    if file.time.is_none() {
+        return Err(invalid(
+            source,
             "time",
-            "missing required table (model \"elastic\" is unsteady: give scheme, dt, t-end)".into(),
-        ));
-    };
-    if time.adaptive.is_some() {
-        return Err(bad(
-            "time.adaptive",
-            "model \"elastic\" runs with a fixed dt; remove [time.adaptive]".into(),
+            format!(
+                "missing required table (model \"{model}\" is unsteady: give scheme, dt, t-end)"
+            ),
         ));
     }
-    if !matches!(file.initial, InitialTable::Rest) {
-        return Err(bad(
+    if !matches!(
+        file.initial,
+        InitialTable::Rest {} | InitialTable::Checkpoint { .. }
+    ) {
+        return Err(invalid(
+            source,
             "initial",
-            "model \"elastic\" starts at rest with B = I in the solids; remove [initial]".into(),
+            format!(
+                "model \"{model}\" starts from its solids (φ the distance to the disks, B = I in them) or from a checkpoint; [initial] takes only type = \"checkpoint\""
+            ),
         ));
     }
-    for (i, d) in file.diagnostics.iter().enumerate() {
-        if matches!(d, DiagnosticTable::Force { .. }) {
-            return Err(bad(
-                &format!("diagnostics[{i}].type"),
-                "\"force\" is the volume force of the flow models; model \"elastic\" does not have it"
-                    .into(),
-            ));
-        }
-    }
+    Ok(())
+}
+
+/// The `[level-set]` methods (thesis ch. 3): stabilisation and reinitialisation, every
+/// parameter checked to belong to the method chosen.
+fn level_set_methods(
+    file: &SceneFile,
+    source: &str,
+) -> Result<(Stabilisation, Reinitialisation), SceneError> {
+    let bad = |key: &str, message: String| invalid(source, key, message);
     let ls = file.level_set.clone().unwrap_or_default();
     // every parameter belongs to one method: a stray one is a mistake, not a default
     let only = |key: &str, present: bool, wanted: bool, method: &str| {
@@ -1236,14 +1681,12 @@ fn elastic_model(file: &SceneFile, source: &str) -> Result<Option<ElasticModel>,
     only(
         "delta",
         ls.delta.is_some(),
-        ls.stabilisation == StabilisationName::Supg,
-        "stabilisation \"supg\"",
+        ls.stabilisation != StabilisationName::Galerkin,
+        "stabilisation \"supg\" or \"streamline-diffusion\"",
     )?;
     let stabilisation = match ls.stabilisation {
         StabilisationName::Galerkin => Stabilisation::Galerkin,
-        StabilisationName::Supg => Stabilisation::Supg {
-            delta: positive("delta", ls.delta.unwrap_or(1.0))?,
-        },
+        other => other.with_delta(positive("delta", ls.delta.unwrap_or(1.0))?),
     };
     let r = ls.reinitialisation;
     only(
@@ -1287,10 +1730,44 @@ fn elastic_model(file: &SceneFile, source: &str) -> Result<Option<ElasticModel>,
             Reinitialisation::Implicit { lambda }
         }
     };
-    Ok(Some(ElasticModel {
-        shear_modulus: g,
-        formulation: physics.formulation.unwrap_or_default(),
-        epsilon_cells,
+    Ok((stabilisation, reinitialisation))
+}
+
+/// Compiles a vector formula given at a key (the scene's parameters already bound).
+type VectorCompiler<'a> = dyn Fn(&str, &[Expr; 2]) -> Result<VectorFormula, SceneError> + 'a;
+
+/// The transport model's keys (`model = "transport"`): the velocity formulas, the disks
+/// and the level-set methods; `[velocity]` is rejected for the other models.
+fn transport_model(
+    file: &SceneFile,
+    source: &str,
+    vector: &VectorCompiler,
+) -> Result<Option<TransportModel>, SceneError> {
+    if file.physics.model != Model::Transport {
+        if file.velocity.is_some() {
+            return Err(invalid(
+                source,
+                "velocity",
+                format!(
+                    "only model \"transport\" takes a given velocity; the scene's model is \"{}\"",
+                    file.physics.model.name()
+                ),
+            ));
+        }
+        return Ok(None);
+    }
+    let velocity = file.velocity.as_ref().ok_or_else(|| {
+        invalid(
+            source,
+            "velocity",
+            "missing required table (model \"transport\" needs u = [\"u1(x, y, t)\", \"u2(x, y, t)\"])",
+        )
+    })?;
+    let disks = solid_disks(file, source)?;
+    unsteady_from_rest(file, source)?;
+    let (stabilisation, reinitialisation) = level_set_methods(file, source)?;
+    Ok(Some(TransportModel {
+        velocity: vector("velocity.u", &velocity.u)?,
         disks,
         stabilisation,
         reinitialisation,
@@ -1332,8 +1809,8 @@ fn time_stepping(t: &TimeTable, source: &str) -> Result<TimeStepping, SceneError
     let adaptive = match &t.adaptive {
         None => None,
         Some(a) => {
-            let d = eulerfsi::step_control::StepControl::default();
-            let c = eulerfsi::step_control::StepControl {
+            let d = eulerfsi::time::step_control::StepControl::default();
+            let c = eulerfsi::time::step_control::StepControl {
                 dt_min: a.dt_min.unwrap_or(t.dt * 1e-3),
                 dt_max: a.dt_max.unwrap_or(t.dt * 10.0),
                 grow: a.grow.unwrap_or(d.grow),
@@ -1346,12 +1823,24 @@ fn time_stepping(t: &TimeTable, source: &str) -> Result<TimeStepping, SceneError
             Some(c)
         }
     };
+    for (i, &at) in t.rannacher_at.iter().enumerate() {
+        if !(at.is_finite() && at >= t.t_start && at < t.t_end) {
+            return Err(bad(
+                &format!("time.rannacher-at[{i}]"),
+                format!(
+                    "must be a time in [t-start, t-end) = [{}, {}), got {at}",
+                    t.t_start, t.t_end
+                ),
+            ));
+        }
+    }
     Ok(TimeStepping {
         scheme,
         dt: t.dt,
         t_start: t.t_start,
         t_end: t.t_end,
         adaptive,
+        discontinuities: t.rannacher_at.clone(),
     })
 }
 
@@ -1375,7 +1864,8 @@ fn build_mesh(m: &MeshTable, source: &str, dir: Option<&Path>) -> Result<QuadMes
         }
         Ok(())
     };
-    let geometry_error = |e: eulerfsi::geometries::GeometryError| bad("mesh", e.to_string());
+    let geometry_error =
+        |e: eulerfsi::fem::coarse_meshes::GeometryError| bad("mesh", e.to_string());
     let all = [
         ("x", m.x.is_some()),
         ("y", m.y.is_some()),
@@ -1383,6 +1873,12 @@ fn build_mesh(m: &MeshTable, source: &str, dir: Option<&Path>) -> Result<QuadMes
         ("r-inner", m.r_inner.is_some()),
         ("r-outer", m.r_outer.is_some()),
     ];
+    if m.geometry.is_some() && !m.curves.is_empty() {
+        return Err(bad(
+            "mesh.curves",
+            "only for a Gmsh mesh (gmsh = \"file.msh\"); the built-in geometries carry their exact curves".into(),
+        ));
+    }
     match (m.geometry, &m.gmsh) {
         (Some(_), Some(_)) => Err(bad(
             "mesh",
@@ -1398,7 +1894,17 @@ fn build_mesh(m: &MeshTable, source: &str, dir: Option<&Path>) -> Result<QuadMes
                 Some(d) if Path::new(file).is_relative() => d.join(file),
                 _ => PathBuf::from(file),
             };
-            eulerfsi::gmsh::read_msh(&path).map_err(|e| bad("mesh.gmsh", e.to_string()))
+            let mut mesh =
+                eulerfsi::io::gmsh::read_msh(&path).map_err(|e| bad("mesh.gmsh", e.to_string()))?;
+            // Each curve is checked against the nodes of its group before it is attached
+            // (`QuadMesh::attach_curve`): a wrong centre or radius is an error, not a mesh
+            // whose boundary cells were dragged onto another circle.
+            for (name, c) in &m.curves {
+                mesh.attach_curve(name, c.curve()).map_err(|e| {
+                    bad(&format!("mesh.curves.{name}"), format!("{}: {e}", path.display()))
+                })?;
+            }
+            Ok(mesh)
         }
         (Some(GeometryKind::UnitSquare), None) => {
             unused(&all, "geometry \"unit-square\"")?;
@@ -1406,7 +1912,7 @@ fn build_mesh(m: &MeshTable, source: &str, dir: Option<&Path>) -> Result<QuadMes
         }
         (Some(GeometryKind::DfgChannel), None) => {
             unused(&all, "geometry \"dfg-channel\"")?;
-            eulerfsi::geometries::dfg_channel().map_err(|e| bad("mesh", e.to_string()))
+            eulerfsi::fem::coarse_meshes::dfg_channel().map_err(|e| bad("mesh", e.to_string()))
         }
         (Some(GeometryKind::Rectangle), None) => {
             let what = "geometry \"rectangle\"";
@@ -1415,7 +1921,7 @@ fn build_mesh(m: &MeshTable, source: &str, dir: Option<&Path>) -> Result<QuadMes
             unused(&all[3..], what)?;
             let (x, y) = (m.x.unwrap(), m.y.unwrap());
             let [nx, ny] = m.cells.unwrap_or([1, 1]);
-            eulerfsi::geometries::rectangle(x[0], x[1], y[0], y[1], nx, ny)
+            eulerfsi::fem::coarse_meshes::rectangle(x[0], x[1], y[0], y[1], nx, ny)
                 .map_err(geometry_error)
         }
         (Some(GeometryKind::Annulus), None) => {
@@ -1424,7 +1930,7 @@ fn build_mesh(m: &MeshTable, source: &str, dir: Option<&Path>) -> Result<QuadMes
             need("r-outer", what, m.r_outer.is_some())?;
             unused(&all[..2], what)?;
             let [nt, nr] = m.cells.unwrap_or([8, 1]);
-            eulerfsi::geometries::annulus(m.r_inner.unwrap(), m.r_outer.unwrap(), nt, nr)
+            eulerfsi::fem::coarse_meshes::annulus(m.r_inner.unwrap(), m.r_outer.unwrap(), nt, nr)
                 .map_err(geometry_error)
         }
     }

@@ -1,10 +1,11 @@
-//! Suite `dfg-2d2` (SPEC §5, issue #3): the DFG "flow around a cylinder" benchmark 2D-2
+//! Suite `dfg-2d2` (SPEC §5): the DFG "flow around a cylinder" benchmark 2D-2
 //! (Schäfer & Turek 1996), Re = 100, periodic vortex shedding.
 //!
 //! The geometry and the boundary conditions are those of 2D-1 ([`super::dfg`]) with
 //! U_max = 1.5 (Ū = 2U_max/3 = 1, Re = Ū D/ν = 100). Time stepping: Crank–Nicolson (second
 //! order, the thesis' default) with the monolithic Newton per step, reusing the factorisation
-//! across steps while the residual contracts ([`JacobianUpdate::WhileContracting`]).
+//! across steps while the residual contracts ([`JacobianUpdate::WhileContracting`]; or with
+//! `--krylov` FGMRES on the kept factorisation, [`JacobianUpdate::Krylov`]).
 //!
 //! Start-up: the flow starts from the steady (symmetric, unstable) Re = 100 solution, and
 //! for t < T_KICK the cylinder turns with angular speed ω(t) = Ω sin(π t / T_KICK), an
@@ -15,24 +16,32 @@
 //! does not enter them.
 //!
 //! Forces: the volume formulation with the θ-step residual, which is consistent at the
-//! middle of the step (see `eulerfsi::forces`). C = 2F/(ρ Ū² D), D = 0.1. The maxima per
+//! middle of the step (see `eulerfsi::flow::forces`). C = 2F/(ρ Ū² D), D = 0.1. The maxima per
 //! period are refined by the parabola through the largest sample and its neighbours (plain
 //! sampling underestimates a maximum by O(Δt²)); the period is the time between upward zero
 //! crossings of C_L, linearly interpolated; St = D f / Ū.
 
+use std::io;
+use std::path::Path;
 use std::time::Instant;
 
-use eulerfsi::flow::{SteadyFlow, VelocityBc};
-use eulerfsi::forces::{force_coefficients, volume_force};
-use eulerfsi::geometries::DfgChannelMesh;
-use eulerfsi::navier_stokes::{NavierStokes, ViscousForm};
+use eulerfsi::fem::coarse_meshes::DfgChannelMesh;
+use eulerfsi::flow::boundary::VelocityBc;
+use eulerfsi::flow::forces::force_coefficients;
+use eulerfsi::flow::navier_stokes::ViscousForm;
+use eulerfsi::flow::steady::SteadyFlow;
+use eulerfsi::flow::unsteady::UnsteadyFlow;
 use eulerfsi::newton::{JacobianUpdate, NewtonSettings};
-use eulerfsi::time_scheme::TimeScheme;
-use eulerfsi::unsteady::{UnsteadyBc, UnsteadyFlow};
+use eulerfsi::time::scheme::TimeScheme;
+use serde::Serialize;
 use serde_json::json;
 
-use super::{make_solver, reference, HarnessError, Levels};
-use crate::results::{Row, SuiteResult};
+use super::suite::{ReportPlan, Suite, SuiteOptions};
+use crate::common::{make_solver, reference, HarnessError, Levels};
+use crate::convergence::{observed_order_dt, richardson_dt0};
+use crate::plots::{lines, save, PlotFile};
+use crate::progress::Progress;
+use crate::results::{f64_array, Bound, Meta, Row, SuiteResult};
 
 const H: f64 = 0.41;
 const U_MAX: f64 = 1.5;
@@ -42,11 +51,15 @@ const DIAMETER: f64 = 0.1;
 const CENTRE: [f64; 2] = [0.2, 0.2];
 /// The suite's default time step.
 pub const DEFAULT_DT: f64 = 0.01;
+
+/// Newton's Jacobian update in the time steps: chord steps while ‖R‖ contracts by 0.5 (at
+/// a fixed Δt with Crank–Nicolson the cheapest, see `eulerfsi::newton`).
+pub const DEFAULT_JACOBIAN: JacobianUpdate = JacobianUpdate::WhileContracting { contraction: 0.5 };
 /// The report's time steps: Δt, Δt/2, Δt/4 on one level show the order in Δt and give the
 /// Δt → 0 values (about 8 minutes at level 2).
 pub const REPORT_DTS: [f64; 3] = [0.01, 0.005, 0.0025];
 /// Length of the start-up disturbance (about one shedding period).
-const T_KICK: f64 = 0.3;
+pub const T_KICK: f64 = 0.3;
 /// Peak angular speed of the disturbance: surface speed Ω r = Ū.
 const OMEGA: f64 = U_MEAN / (0.5 * DIAMETER);
 
@@ -88,8 +101,9 @@ pub struct ShedConfig {
     /// `cl_max_last_change` shows it.
     pub periodic_tol: f64,
     pub solver: String,
-    /// ρ of the Jacobian reuse; None: exact Newton every step.
-    pub reuse: Option<f64>,
+    /// How Newton renews its Jacobian in the time steps (default: chord steps while ‖R‖
+    /// contracts by 0.5).
+    pub jacobian: JacobianUpdate,
     pub verbose: bool,
     /// The coarse mesh (`--dfg-mesh`).
     pub mesh: DfgChannelMesh,
@@ -103,7 +117,7 @@ impl ShedConfig {
             t_max: 20.0,
             periodic_tol: PERIODIC_TOL,
             solver: "faer+sc".into(),
-            reuse: Some(0.5),
+            jacobian: DEFAULT_JACOBIAN,
             verbose: false,
             mesh: DfgChannelMesh::default(),
         }
@@ -214,6 +228,8 @@ pub struct ShedValues {
     pub steps: usize,
     pub newton_iters: usize,
     pub factorisations: usize,
+    /// Krylov iterations in all (`JacobianUpdate::Krylov`).
+    pub linear_iterations: usize,
     pub wall_s: f64,
     pub steady_s: f64,
     pub assemble_s: f64,
@@ -225,16 +241,18 @@ pub struct ShedValues {
 }
 
 pub fn solve_level(cfg: &ShedConfig) -> Result<ShedValues, HarnessError> {
+    solve_level_with(cfg, &Progress::hidden())
+}
+
+/// [`solve_level`], telling `progress` the simulated time and the periods after every step.
+pub fn solve_level_with(cfg: &ShedConfig, progress: &Progress) -> Result<ShedValues, HarnessError> {
     let wall = Instant::now();
     let mesh = cfg
         .mesh
         .build()
         .map_err(|e| HarnessError::Other(format!("DFG coarse mesh: {e}")))?
         .refined(cfg.level);
-    let jacobian = match cfg.reuse {
-        Some(contraction) => JacobianUpdate::WhileContracting { contraction },
-        None => JacobianUpdate::EveryStep,
-    };
+    let jacobian = cfg.jacobian;
     // ‖R‖ ≤ 1e-8: the forces are entries of the residual (C = 20 F), so this moves C_D and
     // C_L by ~1e-7, and the velocity by ~ k/h² · 1e-8; stricter only costs solves
     let newton = NewtonSettings {
@@ -245,19 +263,19 @@ pub fn solve_level(cfg: &ShedConfig) -> Result<ShedValues, HarnessError> {
         ..NewtonSettings::default()
     };
     // the steady Re = 100 flow as initial state
-    let inflow_steady = |p: [f64; 2]| inflow(p, 0.0);
-    let zero = |_: [f64; 2]| [0.0, 0.0];
+
     let steady = SteadyFlow {
         nu: NU,
         convection: true,
         viscous: ViscousForm::Gradient,
         forcing: None,
         boundary: vec![
-            ("inflow", VelocityBc::Dirichlet(&inflow_steady)),
-            ("wall", VelocityBc::Dirichlet(&zero)),
-            ("cylinder", VelocityBc::Dirichlet(&zero)),
+            ("inflow", VelocityBc::Dirichlet(&inflow)),
+            ("wall", VelocityBc::Dirichlet(&no_slip)),
+            ("cylinder", VelocityBc::Dirichlet(&no_slip)),
             ("outflow", VelocityBc::DoNothing),
         ],
+        time: 0.0,
         quadrature: 3,
         newton: NewtonSettings {
             jacobian: JacobianUpdate::EveryStep,
@@ -289,7 +307,6 @@ pub fn solve_level(cfg: &ShedConfig) -> Result<ShedValues, HarnessError> {
         .solve_on(&disc, &mut x0, lu.as_mut())?;
     }
     let steady_s = wall.elapsed().as_secs_f64();
-    drop(disc);
 
     let flow = UnsteadyFlow {
         rho: 1.0,
@@ -298,43 +315,44 @@ pub fn solve_level(cfg: &ShedConfig) -> Result<ShedValues, HarnessError> {
         viscous: ViscousForm::Gradient,
         forcing: None,
         boundary: vec![
-            ("inflow", UnsteadyBc::Dirichlet(&inflow)),
-            ("wall", UnsteadyBc::Dirichlet(&no_slip)),
-            ("cylinder", UnsteadyBc::Dirichlet(&cylinder)),
-            ("outflow", UnsteadyBc::DoNothing),
+            ("inflow", VelocityBc::Dirichlet(&inflow)),
+            ("wall", VelocityBc::Dirichlet(&no_slip)),
+            ("cylinder", VelocityBc::Dirichlet(&cylinder)),
+            ("outflow", VelocityBc::DoNothing),
         ],
         scheme: TimeScheme::CrankNicolson,
         quadrature: 3,
         newton,
+        discontinuities: Vec::new(),
     };
     let mut state = flow.start(&mesh, &|_| [0.0, 0.0], 0.0)?;
-    // same mesh, same fields: the dof numbering is the steady one
-    state.x.copy_from_slice(&x0);
+    disc.dofs()
+        .copy_fields_into(&x0, state.disc.dofs(), &mut state.x);
+    drop(disc);
     state.extrapolate = true;
     let cyl = mesh
         .boundary_part("cylinder")
         .expect("the DFG mesh has a cylinder");
-    // the θ-step kernel of the step just taken (no forcing): its residual is the force
-    let kernel = NavierStokes {
-        theta: 0.5,
-        mass: 1.0 / cfg.dt,
-        ..NavierStokes::steady(NU, true, ViscousForm::Gradient, None)
-    };
     let mut monitor = PeriodMonitor::default();
     let mut series = Vec::new();
     let mut force_s = 0.0;
     let n_max = (cfg.t_max / cfg.dt).ceil() as usize;
     let mut periodic = false;
     for _ in 0..n_max {
-        let t_old = state.t;
-        let old = state.x.clone();
         flow.step(&mut state, cfg.dt, lu.as_mut())?;
         let t = Instant::now();
-        let f = volume_force(&mesh, &state.assembler, &kernel, &state.x, &old, cyl);
+        // the solver's force of the step: its own residual, at tⁿ + θk
+        let (t_mid, f) = flow.force(&state, cyl).expect("a step was taken");
         force_s += t.elapsed().as_secs_f64();
         let [cd, cl] = force_coefficients(f, 1.0, U_MEAN, DIAMETER);
-        let t_mid = t_old + 0.5 * cfg.dt;
         series.push((t_mid, cd, cl));
+        progress.set_message(format!(
+            "level {}, Δt = {}: t = {:.3}, {} periods",
+            cfg.level,
+            cfg.dt,
+            state.t,
+            monitor.periods.len()
+        ));
         if t_mid > T_KICK {
             if let Some(p) = monitor.push(t_mid, cd, cl) {
                 if cfg.verbose {
@@ -369,22 +387,38 @@ pub fn solve_level(cfg: &ShedConfig) -> Result<ShedValues, HarnessError> {
         },
         t_end: state.t,
         steps: state.steps,
-        newton_iters: state.newton_iterations,
+        newton_iters: state.stats.newton_iterations,
         factorisations: state.jacobian.factorisations,
+        linear_iterations: state.jacobian.linear_iterations,
         wall_s: wall.elapsed().as_secs_f64(),
         steady_s,
-        assemble_s: state.assemble_s,
-        factor_s: state.factor_s,
-        solve_s: state.solve_s,
+        assemble_s: state.stats.assemble_s,
+        factor_s: state.stats.factor_s,
+        solve_s: state.stats.solve_s,
         force_s,
         series,
     })
 }
 
-/// The Δt → 0 value of a second-order quantity from its values at Δt and at Δt/r:
-/// v(0) = v(Δt/r) + (v(Δt/r) − v(Δt))/(r² − 1) (Richardson; r = 2 gives the familiar /3).
-fn richardson_dt0(at_dt: f64, at_small_dt: f64, r: f64) -> f64 {
-    at_small_dt + (at_small_dt - at_dt) / (r * r - 1.0)
+/// The judged values (see [`Dfg2d2`]'s `bounds`).
+pub fn bounds(r: &SuiteResult) -> Vec<Bound> {
+    let mut out = Vec::new();
+    if !r.summary.contains_key("cl_max_dt0") {
+        return out;
+    }
+    let Ok(refv) = reference("dfg-2d2.json") else {
+        return out;
+    };
+    out.push(Bound::ceiling(
+        "cl_max_dt0_rel_err_converged",
+        refv["cl_max_converged"]["rel_tol"].clone(),
+    ));
+    for (key, published) in [("cd_max_dt0", "cd_max"), ("strouhal_dt0", "strouhal")] {
+        let [lo, hi] = interval(&refv, published);
+        out.push(Bound::floor(key, lo));
+        out.push(Bound::ceiling(key, hi));
+    }
+    out
 }
 
 fn interval(refv: &serde_json::Value, key: &str) -> [f64; 2] {
@@ -405,7 +439,7 @@ pub fn run(
     dts: &[f64],
     mesh: &DfgChannelMesh,
     solver: &str,
-    reuse: Option<f64>,
+    jacobian: JacobianUpdate,
     verbose: bool,
 ) -> Result<SuiteResult, HarnessError> {
     let refv = reference("dfg-2d2.json")?;
@@ -424,7 +458,13 @@ pub fn run(
             "dfg-2d2: the time steps must be positive, got {dts:?}"
         )));
     }
-    let pb = super::progress(levels.iter().count() * dts.len(), "dfg-2d2");
+    // a run costs about 4^level / Δt
+    let units = |level: usize, dt: f64| ((1u64 << (2 * level)) as f64 / dt).round() as u64;
+    let total: u64 = levels
+        .iter()
+        .flat_map(|l| dts.iter().map(move |dt| units(l, *dt)))
+        .sum();
+    let pb = Progress::new("dfg-2d2", total);
     let mut first_inside: Option<(usize, f64)> = None;
     let mut finest_series = None;
     for (level, dt) in levels
@@ -434,52 +474,55 @@ pub fn run(
         pb.set_message(format!("level {level}, Δt = {dt}"));
         let cfg = ShedConfig {
             solver: solver.to_string(),
-            reuse,
+            jacobian,
             verbose,
             mesh: mesh.clone(),
             ..ShedConfig::new(level, dt)
         };
-        let v = solve_level(&cfg)?;
+        let v = solve_level_with(&cfg, &pb)?;
         let flags = [
             inside(v.cd_max, icd),
             inside(v.cl_max, icl),
             inside(v.strouhal, ist),
         ];
-        let mut row = Row::new();
-        row.insert("level".into(), json!(level));
-        row.insert("ndof".into(), json!(v.ndof));
-        row.insert("dt".into(), json!(dt));
-        row.insert("cd_max".into(), json!(v.cd_max));
-        row.insert("cl_max".into(), json!(v.cl_max));
-        row.insert("strouhal".into(), json!(v.strouhal));
-        row.insert("cd_in_interval".into(), json!(flags[0]));
-        row.insert("cl_in_interval".into(), json!(flags[1]));
-        row.insert("st_in_interval".into(), json!(flags[2]));
-        row.insert("periodic".into(), json!(v.periodic));
-        row.insert("periods".into(), json!(v.periods));
-        row.insert("cl_max_last_change".into(), json!(v.cl_max_last_change));
-        row.insert("t_end".into(), json!(v.t_end));
-        row.insert("steps".into(), json!(v.steps));
-        row.insert("newton_iters".into(), json!(v.newton_iters));
-        row.insert("factorisations".into(), json!(v.factorisations));
-        row.insert("wall_s".into(), json!(v.wall_s));
-        row.insert("steady_s".into(), json!(v.steady_s));
-        row.insert("assemble_s".into(), json!(v.assemble_s));
-        row.insert("factor_s".into(), json!(v.factor_s));
-        row.insert("solve_s".into(), json!(v.solve_s));
-        row.insert("force_s".into(), json!(v.force_s));
+        let row = ShedRow {
+            level,
+            ndof: v.ndof,
+            dt,
+            cd_max: v.cd_max,
+            cl_max: v.cl_max,
+            strouhal: v.strouhal,
+            cd_in_interval: flags[0],
+            cl_in_interval: flags[1],
+            st_in_interval: flags[2],
+            periodic: v.periodic,
+            periods: v.periods,
+            cl_max_last_change: v.cl_max_last_change,
+            t_end: v.t_end,
+            steps: v.steps,
+            newton_iters: v.newton_iters,
+            factorisations: v.factorisations,
+            linear_iterations: (v.linear_iterations > 0)
+                .then(|| v.linear_iterations as f64 / v.newton_iters.max(1) as f64),
+            wall_s: v.wall_s,
+            steady_s: v.steady_s,
+            assemble_s: v.assemble_s,
+            factor_s: v.factor_s,
+            solve_s: v.solve_s,
+            force_s: v.force_s,
+        };
         if verbose {
             pb.println(format!(
                 "dfg-2d2 level {level}: {}",
-                serde_json::Value::Object(row.clone())
+                serde_json::Value::Object(crate::results::to_row(&row))
             ));
         }
         if flags.iter().all(|f| *f) && first_inside.is_none() {
             first_inside = Some((level, v.wall_s));
         }
         finest_series = Some((level, v.series));
-        result.rows.push(row);
-        pb.inc(1);
+        result.push_row(&row);
+        pb.inc(units(level, dt));
     }
     pb.finish_and_clear();
     if let Some(last) = result.rows.last() {
@@ -504,14 +547,20 @@ pub fn run(
             let ext = richardson_dt0(v(n - 2), v(n - 1), r);
             result.summary.insert(format!("{k}_dt0"), json!(ext));
         }
+        let converged = refv["cl_max_converged"]["value"]
+            .as_f64()
+            .unwrap_or(f64::NAN);
+        let cl0 = result.summary["cl_max_dt0"].as_f64().unwrap_or(f64::NAN);
+        result.summary.insert(
+            "cl_max_dt0_rel_err_converged".into(),
+            json!(((cl0 - converged) / converged).abs()),
+        );
         if n >= 3 {
-            let v = |i: usize| finest[i]["cl_max"].as_f64().unwrap_or(f64::NAN);
-            let ratio = (v(n - 3) - v(n - 2)) / (v(n - 2) - v(n - 1));
-            let h_ratio = dt_of(n - 3) / dt_of(n - 2);
-            result.summary.insert(
-                "order_dt_cl_max".into(),
-                json!(ratio.abs().ln() / h_ratio.ln()),
-            );
+            let v = |i: usize| (dt_of(i), finest[i]["cl_max"].as_f64().unwrap_or(f64::NAN));
+            let order = observed_order_dt([v(n - 3), v(n - 2), v(n - 1)]);
+            result
+                .summary
+                .insert("order_dt_cl_max".into(), json!(order.unwrap_or(f64::NAN)));
         }
     }
     if let Some((level, wall)) = first_inside {
@@ -523,19 +572,6 @@ pub fn run(
             .insert("wall_s_first_level_inside_all".into(), json!(wall));
     }
     let m = &mut result.meta;
-    m.insert("key_columns".into(), json!(["level", "dt"]));
-    m.insert("error_columns".into(), json!([]));
-    m.insert(
-        "time_columns".into(),
-        json!([
-            "wall_s",
-            "steady_s",
-            "assemble_s",
-            "factor_s",
-            "solve_s",
-            "force_s"
-        ]),
-    );
     m.insert(
         "intervals".into(),
         json!({"cd_max": icd, "cl_max": icl, "strouhal": ist}),
@@ -566,16 +602,22 @@ pub fn run(
             }),
         );
     }
-    m.insert(
-        "title".into(),
-        json!("DFG benchmark 2D-2 (periodic flow around a cylinder, Re = 100)"),
-    );
-    m.insert(
-        "description".into(),
-        json!(format!(
+    result.set_meta(Meta {
+        key_columns: vec!["level", "dt"],
+        error_columns: Vec::new(),
+        time_columns: vec![
+            "wall_s",
+            "steady_s",
+            "assemble_s",
+            "factor_s",
+            "solve_s",
+            "force_s",
+        ],
+        title: "DFG benchmark 2D-2 (periodic flow around a cylinder, Re = 100)".into(),
+        description: format!(
             "Schäfer & Turek (1996) 2D-2 (U_max = 1.5, Ū = 1, ν = 10⁻³) on the 2D-1 mesh \
-             refined L times. Crank–Nicolson, Δt = {dts:?}, Newton per step with the factorisation \
-             kept while the residual contracts (ρ = {}). Start: the steady Re = 100 solution, \
+             refined L times. Crank–Nicolson, Δt = {dts:?}, Newton per step: {}. \
+             Start: the steady Re = 100 solution, \
              the cylinder turning for t < {T_KICK} (ω = Ω sin(πt/{T_KICK}), Ω r = Ū) to set off \
              the shedding; the run stops when two successive C_L periods agree to {PERIODIC_TOL:e} \
              (`cl_max_last_change`: C_L,max's relative change over the last period). \
@@ -587,11 +629,122 @@ pub fn run(
              `steady_s` the steady start within it; `assemble_s`/`factor_s`/`solve_s` the \
              stepping's Newton parts; one thread, solver `{solver}`. With several Δt the \
              summary's `*_dt0` are the finest level's values extrapolated to Δt → 0 \
-             (Richardson, order 2) and the interval table shows them beside the finest row.",
-            reuse.map_or("exact Newton".to_string(), |r| r.to_string())
-        )),
-    );
+             (Richardson, order 2) and the interval table shows them beside the finest row; \
+             they are judged: C_L,max against the converged 0.9866 (relative 1e-3: our \
+             level-3 Δt → 0 value, the NGSolve peer and FeatFlow's finest Q2/P1 run agree on \
+             it, while the 1996 interval is the participants' spread), C_D,max and St inside \
+             their intervals.",
+            jacobian.describe()
+        ),
+        ..Meta::default()
+    });
+    result.set_bounds(bounds(&result));
     Ok(result)
+}
+
+/// One level and time step.
+#[derive(Debug, Clone, Serialize)]
+pub struct ShedRow {
+    pub level: usize,
+    pub ndof: usize,
+    pub dt: f64,
+    pub cd_max: f64,
+    pub cl_max: f64,
+    pub strouhal: f64,
+    /// Inside the published intervals.
+    pub cd_in_interval: bool,
+    pub cl_in_interval: bool,
+    pub st_in_interval: bool,
+    /// Whether two successive periods agreed before `t_max`.
+    pub periodic: bool,
+    pub periods: usize,
+    pub cl_max_last_change: f64,
+    pub t_end: f64,
+    pub steps: usize,
+    pub newton_iters: usize,
+    pub factorisations: usize,
+    /// With Krylov acceleration: FGMRES iterations, mean per Newton step (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub linear_iterations: Option<f64>,
+    pub wall_s: f64,
+    pub steady_s: f64,
+    pub assemble_s: f64,
+    pub factor_s: f64,
+    pub solve_s: f64,
+    pub force_s: f64,
+}
+
+/// C_D and C_L against t from `meta.series = {level, t: [..], cd: [..], cl: [..]}`.
+pub fn force_history_svg(result: &SuiteResult) -> Option<String> {
+    let s = result.meta.get("series")?;
+    let (t, cd, cl) = (f64_array(&s["t"]), f64_array(&s["cd"]), f64_array(&s["cl"]));
+    lines::two_histories_svg(
+        &t,
+        ("C_D", &cd),
+        ("C_L", &cl),
+        &format!("level {}", s["level"].as_u64().unwrap_or(0)),
+    )
+}
+
+/// Suite `dfg-2d2`.
+pub struct Dfg2d2;
+
+impl Suite for Dfg2d2 {
+    fn name(&self) -> &'static str {
+        "dfg-2d2"
+    }
+    fn description(&self) -> &'static str {
+        "DFG benchmark 2D-2 (Re = 100, periodic): C_D,max, C_L,max, St against the published intervals"
+    }
+    /// Nightly: level 2 at [`REPORT_DTS`] (the order in Δt and the Δt → 0 values, about 8
+    /// minutes; levels 3–4 are `verify dfg-2d2 --levels 3..4`); quick: level 1 at the
+    /// default step.
+    fn runs(&self, plan: &ReportPlan) -> Vec<SuiteOptions> {
+        let (level, dts) = if plan.is_quick() {
+            (1, vec![DEFAULT_DT])
+        } else {
+            (2, REPORT_DTS.to_vec())
+        };
+        vec![SuiteOptions {
+            dts,
+            ..SuiteOptions::on(
+                Levels {
+                    first: level,
+                    last: level,
+                },
+                plan,
+            )
+        }]
+    }
+    fn run(&self, o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
+        let levels = o.levels.unwrap_or(Levels { first: 2, last: 2 });
+        let jacobian = o.jacobian_update(DEFAULT_JACOBIAN);
+        let dts = if o.dts.is_empty() {
+            vec![DEFAULT_DT]
+        } else {
+            o.dts.clone()
+        };
+        let mesh = o.dfg_mesh.clone().unwrap_or_default();
+        run(levels, &dts, &mesh, &o.solver, jacobian, o.verbose)
+    }
+    /// Judged where the finest level has a Δt → 0 value (several Δt): C_L,max against the
+    /// converged 0.9866 (relative 1e-3; the 1996 interval lies above what our runs, an
+    /// independent NGSolve computation and FeatFlow's finest run converge to), C_D,max and St
+    /// inside their published intervals. A single Δt judges nothing.
+    fn bounds(&self, r: &SuiteResult) -> Vec<Bound> {
+        bounds(r)
+    }
+    fn plots(&self, r: &SuiteResult, dir: &Path, stem: &str) -> io::Result<Vec<PlotFile>> {
+        let mut out = crate::plots::loglog::convergence_plots(r, dir, stem)?;
+        save(
+            dir,
+            format!("{stem}-forces.svg"),
+            force_history_svg(r),
+            format!("{}: C_D and C_L against time", r.title()),
+            &mut out,
+        )?;
+        Ok(out)
+    }
 }
 
 #[cfg(test)]
@@ -599,11 +752,30 @@ mod tests {
     use super::*;
 
     #[test]
-    fn richardson_removes_the_second_order_term() {
-        // v(Δt) = 0.987 − 40 Δt²: exact at Δt → 0 from Δt = 0.01 and 0.005, or 0.004
-        let v = |dt: f64| 0.987 - 40.0 * dt * dt;
-        assert!((richardson_dt0(v(0.01), v(0.005), 2.0) - 0.987).abs() < 1e-14);
-        assert!((richardson_dt0(v(0.01), v(0.004), 2.5) - 0.987).abs() < 1e-14);
+    fn cl_max_is_judged_against_the_converged_value_and_cd_st_by_their_intervals() {
+        let judged = |cl0: f64, cd0: f64, st0: f64| {
+            let mut r = SuiteResult::new("dfg-2d2");
+            for (k, v) in [
+                ("cl_max_dt0", cl0),
+                ("cd_max_dt0", cd0),
+                ("strouhal_dt0", st0),
+            ] {
+                r.summary.insert(k.into(), json!(v));
+            }
+            r.summary.insert(
+                "cl_max_dt0_rel_err_converged".into(),
+                json!(((cl0 - 0.9866) / 0.9866).abs()),
+            );
+            r.set_bounds(bounds(&r));
+            crate::results::failed_floors(&r)
+        };
+        // our level-2/3 Δt → 0 values: inside, although C_L,max is below [0.99, 1.01]
+        assert!(judged(0.98612, 3.2212, 0.3017).is_empty());
+        assert_eq!(judged(0.9866 * (1.0 + 2e-3), 3.2212, 0.3017).len(), 1);
+        assert_eq!(judged(0.98612, 3.21, 0.3017).len(), 1);
+        assert_eq!(judged(0.98612, 3.2212, 0.306).len(), 1);
+        // one Δt only: nothing to judge
+        assert!(bounds(&SuiteResult::new("dfg-2d2")).is_empty());
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! Suite `jacobian-check` (issue #4): the analytic Jacobian of the fluid–elastic θ-step
+//! Suite `jacobian-check`: the analytic Jacobian of the fluid–elastic θ-step
 //! against the central finite-difference Jacobian the thesis builds (eq. (2.8.4)),
 //!
 //! ```text
@@ -10,14 +10,17 @@
 //! no term vanishes by symmetry. Constrained rows (Dirichlet, the identity rows of the
 //! assembly) are excluded; α_j = 10⁻⁶ max(1, |X_j|).
 
-use eulerfsi::fluid_solid::FluidSolidState;
 use eulerfsi::linsolve::faer_lu::FaerLu;
+use eulerfsi::solid::fluid_solid::FluidSolidState;
 use eulerfsi::sparse::CscMatrix;
+use serde::Serialize;
 use serde_json::json;
 
-use super::cylinder_shear::{CylinderShear, CylinderShearConfig};
-use super::HarnessError;
-use crate::results::{Row, SuiteResult};
+use super::suite::{ReportPlan, Suite, SuiteOptions};
+use crate::common::{HarnessError, Levels};
+use crate::progress::Progress;
+use crate::results::{Bound, Meta, SuiteResult};
+use crate::setups::cylinder_shear::{CylinderShear, CylinderShearConfig};
 
 /// The bound of the issue: max |J_analytic − J_fd| / max |J_analytic| per block.
 pub const TOLERANCE: f64 = 1e-6;
@@ -46,29 +49,33 @@ pub struct DeformedStep {
 /// The assembled θ-step Jacobian of the cylinder-shear scene at `level` after 3 steps, at a
 /// smoothly perturbed state.
 pub fn deformed_jacobian(level: usize, formulation: &str) -> Result<DeformedStep, HarnessError> {
-    let cfg = CylinderShearConfig {
+    deformed_jacobian_of(&CylinderShearConfig {
         level,
         formulation: formulation.into(),
         ..CylinderShearConfig::default()
-    };
-    let scene = CylinderShear::new(&cfg)?;
+    })
+}
+
+/// [`deformed_jacobian`] for any settings of the scene (e.g. a stabilised B equation).
+pub fn deformed_jacobian_of(cfg: &CylinderShearConfig) -> Result<DeformedStep, HarnessError> {
+    let scene = CylinderShear::new(cfg)?;
     let problem = scene.problem();
     let mut state = problem.start(&scene.mesh, 0.0)?;
     let mut lu = FaerLu::new();
     for _ in 0..3 {
         scene.step(&problem, &mut state, &mut lu)?;
     }
-    let old = state.x.clone();
+    let old = state.base.x.clone();
     for i in 0..old.len() {
-        if !state.assembler.is_constrained(i) {
-            state.x[i] += 0.05 * ((i as f64) * 0.37).sin();
+        if !state.base.assembler().is_constrained(i) {
+            state.base.x[i] += 0.05 * ((i as f64) * 0.37).sin();
         }
     }
     let kernel = problem.kernel(cfg.dt, 0.5);
-    let asm = &state.assembler;
+    let asm = state.base.assembler();
     let mut r = vec![0.0; asm.n_dofs()];
     let mut jacobian = asm.new_matrix();
-    asm.residual_and_jacobian_with_old(&kernel, &state.x, &old, &mut r, &mut jacobian);
+    asm.residual_and_jacobian_with_old(&kernel, &state.base.x, &old, &mut r, &mut jacobian);
     drop(problem);
     Ok(DeformedStep {
         scene,
@@ -78,15 +85,67 @@ pub fn deformed_jacobian(level: usize, formulation: &str) -> Result<DeformedStep
     })
 }
 
+/// The model variants checked beside the defaults: every term with a Jacobian of its own.
+fn variants() -> Vec<CylinderShearConfig> {
+    let d = CylinderShearConfig::default();
+    vec![
+        d.clone(),
+        CylinderShearConfig {
+            b_stabilisation: eulerfsi::solid::level_set::Stabilisation::Supg { delta: 1.0 },
+            ..d.clone()
+        },
+        CylinderShearConfig {
+            b_stabilisation: eulerfsi::solid::level_set::Stabilisation::StreamlineDiffusion {
+                delta: 1.0,
+            },
+            viscous: eulerfsi::flow::navier_stokes::ViscousForm::Gradient,
+            ..d.clone()
+        },
+        CylinderShearConfig {
+            stress_form: eulerfsi::solid::elastic::StressForm::Full,
+            ..d
+        },
+    ]
+}
+
+/// One block (rows-columns field groups) of one formulation and model variant.
+#[derive(Debug, Clone, Serialize)]
+pub struct JacobianRow {
+    pub formulation: String,
+    pub variant: String,
+    /// `u-p`: rows of the u equations, columns of p.
+    pub block: String,
+    /// Unknowns of the system.
+    pub n: usize,
+    pub max_abs_entry: f64,
+    pub max_abs_diff: f64,
+    /// max |J − J_fd| / max |J| in the block.
+    pub rel_diff: f64,
+}
+
 pub fn run(level: usize) -> Result<SuiteResult, HarnessError> {
     let mut result = SuiteResult::new("jacobian-check");
     let mut worst: f64 = 0.0;
-    for formulation in ["thesis", "blended"] {
-        let step = deformed_jacobian(level, formulation)?;
+    let cases: Vec<CylinderShearConfig> = ["thesis", "blended"]
+        .into_iter()
+        .flat_map(|f| {
+            variants().into_iter().map(move |v| CylinderShearConfig {
+                level,
+                formulation: f.into(),
+                ..v
+            })
+        })
+        .collect();
+    let pb = Progress::new("jacobian-check", cases.len() as u64);
+    for cfg in cases {
+        let formulation = cfg.formulation.clone();
+        let variant = super::area_table::variant_label(&cfg);
+        pb.set_message(format!("{formulation} {variant}"));
+        let step = deformed_jacobian_of(&cfg)?;
         let problem = step.scene.problem();
         let kernel = problem.kernel(step.scene.cfg.dt, 0.5);
-        let (x, old) = (&step.state.x, &step.old);
-        let asm = &step.state.assembler;
+        let (x, old) = (&step.state.base.x, &step.old);
+        let asm = step.state.base.assembler();
         let dofs = &asm.dofs;
         let n = dofs.n_dofs;
         let dense_analytic = step.jacobian.to_dense();
@@ -97,11 +156,11 @@ pub fn run(level: usize) -> Result<SuiteResult, HarnessError> {
                     .iter()
                     .find(|f| i >= f.offset && i < f.offset + f.len)
                     .expect("every dof is in a field");
-                group_of(&f.name)
+                group_of(f.name)
             })
             .collect();
         let names: Vec<&str> = {
-            let mut v: Vec<&str> = dofs.fields.iter().map(|f| group_of(&f.name)).collect();
+            let mut v: Vec<&str> = dofs.fields.iter().map(|f| group_of(f.name)).collect();
             v.dedup();
             v
         };
@@ -144,39 +203,65 @@ pub fn run(level: usize) -> Result<SuiteResult, HarnessError> {
                     f64::INFINITY
                 };
                 worst = worst.max(rel);
-                let mut row = Row::new();
-                row.insert("formulation".into(), json!(formulation));
-                row.insert("block".into(), json!(format!("{ra}-{cb}")));
-                row.insert("n".into(), json!(n));
-                row.insert("max_abs_entry".into(), json!(size));
-                row.insert("max_abs_diff".into(), json!(diff));
-                row.insert("rel_diff".into(), json!(rel));
-                result.rows.push(row);
+                result.push_row(&JacobianRow {
+                    formulation: formulation.clone(),
+                    variant: variant.clone(),
+                    block: format!("{ra}-{cb}"),
+                    n,
+                    max_abs_entry: size,
+                    max_abs_diff: diff,
+                    rel_diff: rel,
+                });
             }
         }
+        pb.inc(1);
     }
+    pb.finish_and_clear();
     result.summary.insert("max_rel_diff".into(), json!(worst));
-    result
-        .summary
-        .insert("max_rel_diff_ceiling".into(), json!(TOLERANCE));
-    let m = &mut result.meta;
-    m.insert("key_columns".into(), json!(["formulation", "block"]));
-    m.insert("error_columns".into(), json!(["rel_diff"]));
-    m.insert("time_columns".into(), json!([]));
-    m.insert(
-        "title".into(),
-        json!("Jacobian check: analytic against central differences (thesis eq. 2.8.4)"),
-    );
-    m.insert(
-        "description".into(),
-        json!(format!(
+    result.set_meta(Meta {
+        key_columns: vec!["formulation", "variant", "block"],
+        error_columns: vec!["rel_diff".into()],
+        time_columns: Vec::new(),
+        title: "Jacobian check: analytic against central differences (thesis eq. 2.8.4)".into(),
+        description: format!(
             "The cylinder-shear scene at level {level} after 3 Crank–Nicolson steps of Δt = \
              0.1, plus a smooth perturbation of every free dof; the θ-step residual of the \
              full model (u, p, B, and φ for `blended`) differentiated by central differences \
              with α_j = 1e-6·max(1, |X_j|), compared per block (rows-columns) with the \
-             assembled analytic Jacobian. `rel_diff` = max |J − J_fd| / max |J| in the block; \
+             assembled analytic Jacobian, for the default model and its variants (`variant`: \
+             SUPG or streamline-diffusion B, the gradient viscous form, the full stress). \
+             `rel_diff` = max |J − J_fd| / max |J| in the block; \
              the issue's bound is {TOLERANCE:e}."
-        )),
-    );
+        ),
+        ..Meta::default()
+    });
+    result.set_bounds(bounds(&result));
     Ok(result)
+}
+
+/// The ceiling on the largest relative difference of any block.
+pub fn bounds(_: &SuiteResult) -> Vec<Bound> {
+    vec![Bound::ceiling("max_rel_diff", json!(TOLERANCE))]
+}
+
+/// Suite `jacobian-check`.
+pub struct JacobianCheck;
+
+impl Suite for JacobianCheck {
+    fn name(&self) -> &'static str {
+        "jacobian-check"
+    }
+    fn description(&self) -> &'static str {
+        "the analytic fluid–elastic Jacobian against central differences, block by block"
+    }
+    /// Level 2 in every profile (the finite-difference Jacobian costs n residuals).
+    fn runs(&self, plan: &ReportPlan) -> Vec<SuiteOptions> {
+        vec![SuiteOptions::on(Levels { first: 2, last: 2 }, plan)]
+    }
+    fn run(&self, o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
+        run(o.levels.map(|l| l.last).unwrap_or(2))
+    }
+    fn bounds(&self, r: &SuiteResult) -> Vec<Bound> {
+        bounds(r)
+    }
 }

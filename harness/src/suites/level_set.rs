@@ -1,4 +1,4 @@
-//! Suite `levelset-area` (SPEC §3, §5; issue #4): the area of the solid measured on the Q2
+//! Suite `levelset-area` (SPEC §3, §5): the area of the solid measured on the Q2
 //! level set, against πr² and against the thesis' Table 4.1, and what one rigid rotation
 //! does to it with each reinitialisation of thesis §3.3.
 //!
@@ -17,17 +17,21 @@
 use std::f64::consts::PI;
 use std::time::Instant;
 
-use eulerfsi::dofmap::{DofMap, FieldKind};
-use eulerfsi::interface::{interface_polylines, solid_moments, AreaQuadrature, SolidMoments};
-use eulerfsi::level_set::{
+use eulerfsi::fem::dofmap::{DofMap, FieldSet};
+use eulerfsi::fem::mesh::QuadMesh;
+use eulerfsi::solid::interface::{
+    interface_polylines, solid_moments, AreaQuadrature, SolidMoments,
+};
+use eulerfsi::solid::level_set::{
     initialise, phi_nodal, Disk, LevelSetTransport, Reinitialisation, Stabilisation,
     TransportOptions,
 };
-use eulerfsi::mesh::QuadMesh;
-use serde_json::json;
+use serde::ser::{Serialize, SerializeMap, Serializer};
 
-use super::{make_solver, HarnessError, Levels};
-use crate::results::{Row, SuiteResult};
+use super::suite::{ReportPlan, Suite, SuiteOptions};
+use crate::common::{make_solver, HarnessError, Levels};
+use crate::progress::Progress;
+use crate::results::{Bound, Meta, SuiteResult};
 
 /// Crank–Nicolson steps per turn.
 pub const STEPS: usize = 96;
@@ -38,11 +42,11 @@ const THESIS_AREA_T0: [(usize, f64); 4] = [(3, 0.7222), (4, 0.7700), (5, 0.7815)
 /// The full model's fields (thesis Table 4.1 counts): the blended formulation's, which
 /// carry φ in the system.
 fn full_model(mesh: &QuadMesh) -> DofMap {
-    let blended = eulerfsi::elastic::Formulation::Blended {
+    let blended = eulerfsi::solid::elastic::Formulation::Blended {
         epsilon: 0.0,
-        relax_time: 1.0,
+        relax_time: None,
     };
-    DofMap::new(mesh, &eulerfsi::fluid_solid::fluid_solid_fields(blended))
+    DofMap::new(mesh, &blended.fields())
 }
 
 /// The methods of the rotation columns: (column label, stabilisation, reinitialisation).
@@ -109,7 +113,7 @@ fn rotate(
         reinitialisation: reinit,
         ..TransportOptions::crank_nicolson(1.0 / STEPS as f64)
     };
-    let phi_only = DofMap::new(mesh, &[("phi", FieldKind::Q2)]);
+    let phi_only = DofMap::new(mesh, &FieldSet::level_set());
     let mut t = LevelSetTransport::new(mesh, options, make_solver(solver, &phi_only)?)?;
     t.set_velocity(&u1, &u2)?;
     let q = AreaQuadrature::default();
@@ -139,22 +143,87 @@ fn rotate(
     })
 }
 
+/// One level: the area at t = 0 and the rotation by every method.
+#[derive(Debug, Clone)]
+pub struct LevelSetRow {
+    pub level: usize,
+    pub ndof: usize,
+    pub nel: usize,
+    pub h: f64,
+    /// Seconds of the area integration at t = 0.
+    pub area_s: f64,
+    pub area_t0: f64,
+    pub err_t0_pct: f64,
+    /// Thesis Table 4.1, where it has the level.
+    pub thesis_area_t0: Option<f64>,
+    pub thesis_err_t0_pct: Option<f64>,
+    /// Per method (its column label), in [`methods`] order.
+    pub rotations: Vec<(&'static str, RotationColumns)>,
+    /// A transport step with the factorisation reused, and the one factorisation
+    /// (method `none`).
+    pub step_s: f64,
+    pub factor_s: f64,
+    /// One brute-force redistancing (method `brute_force`).
+    pub brute_force_s: f64,
+    /// A step that refactorises (method `implicit`).
+    pub implicit_step_s: f64,
+}
+
+/// The columns of one method: `rot_<method>_area_pct` etc.
+#[derive(Debug, Clone, Copy)]
+pub struct RotationColumns {
+    /// Signed change of the area over the turn, %.
+    pub area_pct: f64,
+    pub centroid_err: f64,
+    pub curves: usize,
+}
+
+/// The row's columns, a method's as `rot_<method>_area_pct`, `rot_<method>_area_err_pct`
+/// (|area_pct|), `rot_<method>_centroid_err`, `rot_<method>_curves`: the methods are data
+/// ([`methods`]), their columns named from it.
+impl Serialize for LevelSetRow {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut m = serializer.serialize_map(None)?;
+        m.serialize_entry("level", &self.level)?;
+        m.serialize_entry("ndof", &self.ndof)?;
+        m.serialize_entry("nel", &self.nel)?;
+        m.serialize_entry("h", &self.h)?;
+        m.serialize_entry("area_s", &self.area_s)?;
+        m.serialize_entry("area_t0", &self.area_t0)?;
+        m.serialize_entry("err_t0_pct", &self.err_t0_pct)?;
+        if let Some(a) = self.thesis_area_t0 {
+            m.serialize_entry("thesis_area_t0", &a)?;
+        }
+        if let Some(e) = self.thesis_err_t0_pct {
+            m.serialize_entry("thesis_err_t0_pct", &e)?;
+        }
+        for (label, r) in &self.rotations {
+            m.serialize_entry(&format!("rot_{label}_area_pct"), &r.area_pct)?;
+            m.serialize_entry(&format!("rot_{label}_area_err_pct"), &r.area_pct.abs())?;
+            m.serialize_entry(&format!("rot_{label}_centroid_err"), &r.centroid_err)?;
+            m.serialize_entry(&format!("rot_{label}_curves"), &r.curves)?;
+        }
+        m.serialize_entry("step_s", &self.step_s)?;
+        m.serialize_entry("factor_s", &self.factor_s)?;
+        m.serialize_entry("brute_force_s", &self.brute_force_s)?;
+        m.serialize_entry("implicit_step_s", &self.implicit_step_s)?;
+        m.end()
+    }
+}
+
 pub fn run(levels: Levels, solver: &str, verbose: bool) -> Result<SuiteResult, HarnessError> {
     let mut result = SuiteResult::new("levelset-area");
     let exact = PI * 0.25;
     let methods = methods();
-    let pb = super::progress(
-        (levels.last - levels.first + 1) * methods.len(),
+    // a rotation costs about 4^level
+    let units = |level: usize| 1u64 << (2 * level);
+    let pb = Progress::new(
         "levelset-area",
+        levels.iter().map(units).sum::<u64>() * methods.len() as u64,
     );
     for level in levels.iter() {
         let mesh = QuadMesh::square_pm1(level);
         let dofs = full_model(&mesh);
-        let mut row = Row::new();
-        row.insert("level".into(), json!(level));
-        row.insert("ndof".into(), json!(dofs.n_dofs));
-        row.insert("nel".into(), json!(mesh.n_cells()));
-        row.insert("h".into(), json!(2.0 / (1usize << level) as f64));
         let mut x = vec![0.0; dofs.n_dofs];
         initialise(
             &dofs,
@@ -171,48 +240,56 @@ pub fn run(levels: Levels, solver: &str, verbose: bool) -> Result<SuiteResult, H
             phi_nodal(&dofs, &x)?,
             AreaQuadrature::default(),
         );
-        row.insert("area_s".into(), json!(t.elapsed().as_secs_f64()));
-        row.insert("area_t0".into(), json!(m.area));
-        row.insert(
-            "err_t0_pct".into(),
-            json!(100.0 * (m.area - exact).abs() / exact),
-        );
-        if let Some((_, a)) = THESIS_AREA_T0.iter().find(|(l, _)| *l == level) {
-            row.insert("thesis_area_t0".into(), json!(a));
-            row.insert(
-                "thesis_err_t0_pct".into(),
-                json!(100.0 * (a - exact).abs() / exact),
-            );
-        }
+        let area_s = t.elapsed().as_secs_f64();
+        let thesis = THESIS_AREA_T0
+            .iter()
+            .find(|(l, _)| *l == level)
+            .map(|(_, a)| *a);
+        let mut row = LevelSetRow {
+            level,
+            ndof: dofs.n_dofs,
+            nel: mesh.n_cells(),
+            h: 2.0 / (1usize << level) as f64,
+            area_s,
+            area_t0: m.area,
+            err_t0_pct: 100.0 * (m.area - exact).abs() / exact,
+            thesis_area_t0: thesis,
+            thesis_err_t0_pct: thesis.map(|a| 100.0 * (a - exact).abs() / exact),
+            rotations: Vec::new(),
+            step_s: f64::NAN,
+            factor_s: f64::NAN,
+            brute_force_s: f64::NAN,
+            implicit_step_s: f64::NAN,
+        };
         for (label, stab, reinit) in &methods {
             pb.set_message(format!("level {level}, {label}"));
             let r = rotate(&mesh, &dofs, *stab, *reinit, solver)?;
             if verbose {
-                eprintln!(
+                pb.println(format!(
                     "level {level} {label}: area {:+.4} %, centroid {:.2e}, {} curve(s)",
                     r.area_change_pct, r.centroid_err, r.curves
-                );
+                ));
             }
-            row.insert(format!("rot_{label}_area_pct"), json!(r.area_change_pct));
-            row.insert(
-                format!("rot_{label}_area_err_pct"),
-                json!(r.area_change_pct.abs()),
-            );
-            row.insert(format!("rot_{label}_centroid_err"), json!(r.centroid_err));
-            row.insert(format!("rot_{label}_curves"), json!(r.curves));
-            if *label == "none" {
-                row.insert("step_s".into(), json!(r.step_s));
-                row.insert("factor_s".into(), json!(r.factor_s));
+            row.rotations.push((
+                label,
+                RotationColumns {
+                    area_pct: r.area_change_pct,
+                    centroid_err: r.centroid_err,
+                    curves: r.curves,
+                },
+            ));
+            match *label {
+                "none" => {
+                    row.step_s = r.step_s;
+                    row.factor_s = r.factor_s;
+                }
+                "brute_force" => row.brute_force_s = r.reinit_s,
+                "implicit" => row.implicit_step_s = r.step_s,
+                _ => {}
             }
-            if *label == "brute_force" {
-                row.insert("brute_force_s".into(), json!(r.reinit_s));
-            }
-            if *label == "implicit" {
-                row.insert("implicit_step_s".into(), json!(r.step_s));
-            }
-            pb.inc(1);
+            pb.inc(units(level));
         }
-        result.rows.push(row);
+        result.push_row(&row);
     }
     pb.finish_and_clear();
     let mut errors = vec!["err_t0_pct".to_string()];
@@ -220,24 +297,19 @@ pub fn run(levels: Levels, solver: &str, verbose: bool) -> Result<SuiteResult, H
         errors.push(format!("rot_{label}_area_err_pct"));
         errors.push(format!("rot_{label}_centroid_err"));
     }
-    let meta = &mut result.meta;
-    meta.insert("key_columns".into(), json!(["level"]));
-    meta.insert("error_columns".into(), json!(errors));
-    meta.insert(
-        "time_columns".into(),
-        json!([
+    result.set_meta(Meta {
+        key_columns: vec!["level"],
+        error_columns: errors,
+        time_columns: vec![
             "area_s",
             "step_s",
             "factor_s",
             "brute_force_s",
-            "implicit_step_s"
-        ]),
-    );
-    meta.insert("h_column".into(), json!("h"));
-    meta.insert("title".into(), json!("Level set: area of the solid"));
-    meta.insert(
-        "description".into(),
-        json!(format!(
+            "implicit_step_s",
+        ],
+        h_column: Some("h"),
+        title: "Level set: area of the solid".into(),
+        description: format!(
             "Area of the disk r = 0.5 on [−1, 1]² from the Q2 interpolant of the signed \
              distance, integrated by adaptive sub-cell quadrature with root-found height \
              functions (err_t0_pct against πr² = 0.785398), beside the thesis' Table 4.1 \
@@ -253,7 +325,36 @@ pub fn run(levels: Levels, solver: &str, verbose: bool) -> Result<SuiteResult, H
              factorisation reused, factor_s the one factorisation, brute_force_s one \
              redistancing, implicit_step_s a step that refactorises (the penalty's normal \
              changes every step)."
-        )),
-    );
+        ),
+        ..Meta::default()
+    });
     Ok(result)
+}
+
+/// Suite `levelset-area`.
+pub struct LevelSetArea;
+
+impl Suite for LevelSetArea {
+    fn name(&self) -> &'static str {
+        "levelset-area"
+    }
+    fn description(&self) -> &'static str {
+        "the solid's area on the Q2 level set, and one rigid rotation with each reinitialisation"
+    }
+    /// Nightly: levels 3–6; quick: 3–4.
+    fn runs(&self, plan: &ReportPlan) -> Vec<SuiteOptions> {
+        let last = if plan.is_quick() { 4 } else { 6 };
+        vec![SuiteOptions::on(Levels { first: 3, last }, plan)]
+    }
+    fn run(&self, o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
+        run(
+            o.levels.unwrap_or(Levels { first: 3, last: 6 }),
+            &o.solver,
+            o.verbose,
+        )
+    }
+    /// None: the areas are compared with the baseline and the thesis, not bounded.
+    fn bounds(&self, _: &SuiteResult) -> Vec<Bound> {
+        Vec::new()
+    }
 }

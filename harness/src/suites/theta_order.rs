@@ -1,4 +1,4 @@
-//! Suite `theta-order` (SPEC §5, issue #3): the temporal order of the θ-schemes seen alone.
+//! Suite `theta-order` (SPEC §5): the temporal order of the θ-schemes seen alone.
 //!
 //! The exact solution is quadratic in space for the velocity and linear for the pressure,
 //!
@@ -15,20 +15,33 @@
 //! The pressure of a θ-scheme with implicit pressure is the multiplier of the step: for CN it
 //! approximates p(tⁿ⁺½) to second order, so against p(T) it is first order (a known property,
 //! e.g. Rang 2008, JCAM 213); it is reported, not floored.
+//!
+//! The same solution settles the force rule of `eulerfsi::flow::forces`: the force on the
+//! bottom wall after the last step, by the solver's rule (the step's own residual, at
+//! tⁿ + θk; `force_err`) and by the alternative (a backward-Euler kernel over the step, at
+//! tⁿ⁺¹; `force_err_new_time_kernel`), each against the exact force at its time. For CN the
+//! first must be second order (floored) and the second is first order (reported).
 
-use eulerfsi::geometry::CellGeometry;
+use eulerfsi::fem::cell_map::CellGeometry;
+use eulerfsi::fem::dofmap::Field;
+use eulerfsi::fem::mesh::QuadMesh;
+use eulerfsi::fem::norms::{field_error, ExactScalar};
+use eulerfsi::fem::quadrature::QuadratureRule;
+use eulerfsi::flow::boundary::VelocityBc;
+use eulerfsi::flow::forces::volume_force;
+use eulerfsi::flow::navier_stokes::{NavierStokes, ViscousForm};
+use eulerfsi::flow::unsteady::UnsteadyFlow;
 use eulerfsi::linsolve::LinearSolver;
-use eulerfsi::mesh::QuadMesh;
-use eulerfsi::navier_stokes::ViscousForm;
 use eulerfsi::newton::NewtonSettings;
-use eulerfsi::norms::{field_error, ExactScalar};
-use eulerfsi::quadrature::QuadratureRule;
-use eulerfsi::time_scheme::TimeScheme;
-use eulerfsi::unsteady::{UnsteadyBc, UnsteadyFlow};
-use serde_json::json;
+use eulerfsi::time::scheme::TimeScheme;
+use eulerfsi::time::stepper::TimeState;
+use serde::Serialize;
+use serde_json::{json, Map};
 
-use super::{make_solver, HarnessError};
-use crate::results::{Row, SuiteResult};
+use super::suite::{ReportPlan, Suite, SuiteOptions};
+use crate::common::{make_solver, HarnessError, Levels};
+use crate::progress::Progress;
+use crate::results::{Bound, Meta, SuiteResult};
 
 const NU: f64 = 0.1;
 
@@ -107,14 +120,68 @@ impl Default for ThetaOrderConfig {
     }
 }
 
-/// Errors of u and p at T after `n` steps of `scheme`.
+/// The errors at the end of a run.
+#[derive(Debug, Clone, Copy)]
+pub struct EndErrors {
+    pub u_l2: f64,
+    pub p_l2: f64,
+    /// |F_h − F(t)| / |F(t)| of the bottom wall's force by the solver's rule (t = tⁿ + θk).
+    pub force: f64,
+    /// The same for the force of a backward-Euler kernel over the last step (t = tⁿ⁺¹).
+    pub force_new_time_kernel: f64,
+    pub newton_iterations: usize,
+}
+
+/// The exact force on boundary part `part` at time `t`: the volume formulation
+/// −R(u(t), p(t); v) of the steady residual plus ρ M ∂ₜu(t), which the interpolant of the
+/// exact solution (in Q2/P1disc) evaluates exactly (a θ = 1 kernel with 1/k = 1 and the old
+/// state u(t) − ∂ₜu(t)).
+fn exact_force(flow: &UnsteadyFlow, state: &TimeState, t: f64, part: usize) -> [f64; 2] {
+    let dofs = state.dofs();
+    let (u1, u2, p) = (
+        dofs.offset(Field::U1),
+        dofs.offset(Field::U2),
+        dofs.offset(Field::P),
+    );
+    let mut x = vec![0.0; dofs.n_dofs];
+    let mut old = vec![0.0; dofs.n_dofs];
+    let (_, [da, db, _]) = coeffs(t);
+    for (node, q) in dofs.q2_coords.iter().enumerate() {
+        let u = velocity(*q, t);
+        let (qx, qy) = (q[0], q[1]);
+        let ut = [
+            da * (qx * qx + qy) + db * qy * qy,
+            da * (qx - 2.0 * qx * qy) + db * qx * qx,
+        ];
+        x[u1 + node] = u[0];
+        x[u2 + node] = u[1];
+        old[u1 + node] = u[0] - ut[0];
+        old[u2 + node] = u[1] - ut[1];
+    }
+    // p = c(t)(x − y) in the non-parametric basis (value at the centre, ∂x, ∂y)
+    let c = coeffs(t).0[2];
+    for cell in 0..dofs.n_cells {
+        let centre = state.assembler().geometry.centres[cell];
+        x[p + 3 * cell] = c * (centre[0] - centre[1]);
+        x[p + 3 * cell + 1] = c;
+        x[p + 3 * cell + 2] = -c;
+    }
+    let f = move |q: [f64; 2]| forcing(q, t);
+    let kernel = NavierStokes {
+        inv_dt: 1.0,
+        ..NavierStokes::steady(flow.nu, flow.convection, flow.viscous, Some(&f))
+    };
+    volume_force(&state.disc.mesh, state.assembler(), &kernel, &x, &old, part)
+}
+
+/// Errors of u, p and the force at T after `n` steps of `scheme`.
 pub fn errors_at_end(
     scheme: TimeScheme,
     mesh: &QuadMesh,
     t_end: f64,
     n: usize,
     solver: &str,
-) -> Result<(f64, f64, usize), HarnessError> {
+) -> Result<EndErrors, HarnessError> {
     let problem = UnsteadyFlow {
         rho: 1.0,
         nu: NU,
@@ -124,7 +191,7 @@ pub fn errors_at_end(
         boundary: mesh
             .boundary_parts
             .iter()
-            .map(|p| (p.name.as_str(), UnsteadyBc::Dirichlet(&velocity)))
+            .map(|p| (p.name.as_str(), VelocityBc::Dirichlet(&velocity)))
             .collect(),
         scheme,
         quadrature: 3,
@@ -132,6 +199,7 @@ pub fn errors_at_end(
             abs_tol: 1e-12,
             ..NewtonSettings::default()
         },
+        discontinuities: Vec::new(),
     };
     let mut state = problem.start(mesh, &|p| velocity(p, 0.0), 0.0)?;
     let mut lu: Box<dyn LinearSolver> = make_solver(solver, state.dofs())?;
@@ -167,63 +235,116 @@ pub fn errors_at_end(
             gradient: None,
         },
     );
-    Ok((eu.sqrt(), ep.l2, state.newton_iterations))
+    // the force on the bottom wall after the last step, by the two rules
+    let part = 0;
+    let rel = |f: [f64; 2], e: [f64; 2]| (f[0] - e[0]).hypot(f[1] - e[1]) / e[0].hypot(e[1]);
+    let (t_rule, f_rule) = problem.force(&state, part).expect("a step was taken");
+    let last = state.last_substep.as_ref().expect("a step was taken");
+    let f_end = move |q: [f64; 2]| forcing(q, t);
+    let new_time_kernel = NavierStokes {
+        inv_dt: 1.0 / last.k,
+        ..NavierStokes::steady(NU, true, ViscousForm::Gradient, Some(&f_end))
+    };
+    let f_new_time = volume_force(
+        mesh,
+        state.assembler(),
+        &new_time_kernel,
+        &state.x,
+        &last.x_old,
+        part,
+    );
+    Ok(EndErrors {
+        u_l2: eu.sqrt(),
+        p_l2: ep.l2,
+        force: rel(f_rule, exact_force(&problem, &state, t_rule, part)),
+        force_new_time_kernel: rel(f_new_time, exact_force(&problem, &state, t, part)),
+        newton_iterations: state.stats.newton_iterations,
+    })
 }
+
+/// One run: a scheme and a time step.
+#[derive(Debug, Clone, Serialize)]
+pub struct ThetaRow {
+    pub scheme: String,
+    pub dt: f64,
+    pub steps: usize,
+    pub err_u_l2: f64,
+    pub err_p_l2: f64,
+    pub force_err: f64,
+    pub force_err_new_time_kernel: f64,
+    pub newton_iters: usize,
+    pub wall_s: f64,
+}
+
+/// The floor of the force's order for Crank–Nicolson by the solver's rule.
+pub const CN_FORCE_ORDER_FLOOR: f64 = 1.9;
+
+/// The schemes a run may have, by their names in the summary keys.
+const SCHEMES: [TimeScheme; 3] = [
+    TimeScheme::BackwardEuler,
+    TimeScheme::CrankNicolson,
+    TimeScheme::FractionalStep,
+];
 
 pub fn run(cfg: &ThetaOrderConfig) -> Result<SuiteResult, HarnessError> {
     let mut result = SuiteResult::new("theta-order");
     let mesh = QuadMesh::unit_square(cfg.level);
-    let pb = super::progress(cfg.schemes.len() * cfg.steps.len(), "theta-order");
+    // the cost of a run grows with its steps
+    let units: u64 = cfg.steps.iter().map(|&n| n as u64).sum();
+    let pb = Progress::new("theta-order", cfg.schemes.len() as u64 * units);
     for &scheme in &cfg.schemes {
-        let mut last: Vec<(f64, f64, f64)> = Vec::new();
+        let mut last: Vec<(f64, EndErrors)> = Vec::new();
         for &n in &cfg.steps {
             pb.set_message(format!("{} with {n} steps", scheme.name()));
             let t = std::time::Instant::now();
-            let (eu, ep, iters) = errors_at_end(scheme, &mesh, cfg.t_end, n, &cfg.solver)?;
+            let e = errors_at_end(scheme, &mesh, cfg.t_end, n, &cfg.solver)?;
             let dt = cfg.t_end / n as f64;
-            let mut row = Row::new();
-            row.insert("scheme".into(), json!(scheme.name()));
-            row.insert("dt".into(), json!(dt));
-            row.insert("steps".into(), json!(n));
-            row.insert("err_u_l2".into(), json!(eu));
-            row.insert("err_p_l2".into(), json!(ep));
-            row.insert("newton_iters".into(), json!(iters));
-            row.insert("wall_s".into(), json!(t.elapsed().as_secs_f64()));
-            result.rows.push(row);
-            last.push((dt, eu, ep));
-            pb.inc(1);
+            result.push_row(&ThetaRow {
+                scheme: scheme.name(),
+                dt,
+                steps: n,
+                err_u_l2: e.u_l2,
+                err_p_l2: e.p_l2,
+                force_err: e.force,
+                force_err_new_time_kernel: e.force_new_time_kernel,
+                newton_iters: e.newton_iterations,
+                wall_s: t.elapsed().as_secs_f64(),
+            });
+            last.push((dt, e));
+            pb.inc(n as u64);
         }
         if last.len() >= 2 {
-            let (d1, u1, p1) = last[last.len() - 2];
-            let (d2, u2, p2) = last[last.len() - 1];
-            let order = (u1 / u2).ln() / (d1 / d2).ln();
-            let order_p = (p1 / p2).ln() / (d1 / d2).ln();
-            let key = format!("order_{}", scheme.name());
-            result.summary.insert(key.clone(), json!(order));
-            result
-                .summary
-                .insert(format!("{key}_floor"), json!(scheme.order() - 0.1));
-            result
-                .summary
-                .insert(format!("order_p_{}", scheme.name()), json!(order_p));
+            let (d1, e1) = last[last.len() - 2];
+            let (d2, e2) = last[last.len() - 1];
+            let order = |a: f64, b: f64| (a / b).ln() / (d1 / d2).ln();
+            let name = scheme.name();
+            let s = &mut result.summary;
+            s.insert(format!("order_{name}"), json!(order(e1.u_l2, e2.u_l2)));
+            s.insert(format!("order_p_{name}"), json!(order(e1.p_l2, e2.p_l2)));
+            s.insert(
+                format!("order_force_{name}"),
+                json!(order(e1.force, e2.force)),
+            );
+            s.insert(
+                format!("order_force_new_time_kernel_{name}"),
+                json!(order(e1.force_new_time_kernel, e2.force_new_time_kernel)),
+            );
         }
     }
     pb.finish_and_clear();
-    let m = &mut result.meta;
-    m.insert("key_columns".into(), json!(["scheme", "dt"]));
-    m.insert("error_columns".into(), json!(["err_u_l2", "err_p_l2"]));
-    m.insert("time_columns".into(), json!(["wall_s"]));
-    m.insert("h_column".into(), json!("dt"));
-    m.insert("group_column".into(), json!("scheme"));
-    let mut slopes = serde_json::Map::new();
+    let mut slopes = Map::new();
     for s in &cfg.schemes {
         slopes.insert(format!("err_u_l2_{}", s.name()), json!(s.order()));
     }
-    m.insert("expected_slopes".into(), serde_json::Value::Object(slopes));
-    m.insert("title".into(), json!("θ-schemes: temporal order"));
-    m.insert(
-        "description".into(),
-        json!(format!(
+    result.set_meta(Meta {
+        key_columns: vec!["scheme", "dt"],
+        error_columns: vec!["err_u_l2".into(), "err_p_l2".into()],
+        time_columns: vec!["wall_s"],
+        h_column: Some("dt"),
+        group_column: Some("scheme"),
+        expected_slopes: Some(slopes),
+        title: "θ-schemes: temporal order".into(),
+        description: format!(
             "Unsteady Navier–Stokes (ρ = 1, ν = {NU}) on the uniform unit square, level {}, \
              T = {}, with an exact solution whose velocity is quadratic and pressure linear in \
              space (u = cos t (x²+y, x−2xy) + sin 2t (y², x²), p = (1 + sin t)(x − y)), so the \
@@ -231,11 +352,62 @@ pub fn run(cfg: &ThetaOrderConfig) -> Result<SuiteResult, HarnessError> {
              backward Euler (be), Crank–Nicolson (cn), Fractional-Step-θ (fs, three sub-steps \
              per step). Expected velocity orders 1, 2, 2. The pressure is the multiplier of \
              the last sub-step and is first order against p(T) for CN (it approximates \
-             p(tⁿ⁺½)); it is reported, not floored.",
+             p(tⁿ⁺½)); it is reported, not floored. `force_err`: the relative error of the \
+             bottom wall's force by the solver's rule (the last step's own residual, at \
+             tⁿ + θk) against the exact force then, floored at order 1.9 for CN; \
+             `force_err_new_time_kernel`: the same with a backward-Euler kernel over the step \
+             at tⁿ⁺¹ (first order, the rule the scene runner once used).",
             cfg.level, cfg.t_end
-        )),
-    );
+        ),
+        ..Meta::default()
+    });
+    result.set_bounds(bounds(&result));
     Ok(result)
+}
+
+/// The velocity order of every scheme run, floored 0.1 below its theoretical order, and
+/// Crank–Nicolson's force order (floor [`CN_FORCE_ORDER_FLOOR`]).
+pub fn bounds(result: &SuiteResult) -> Vec<Bound> {
+    let mut out = Vec::new();
+    for scheme in SCHEMES {
+        let key = format!("order_{}", scheme.name());
+        if result.summary.contains_key(&key) {
+            out.push(Bound::floor(key, json!(scheme.order() - 0.1)));
+        }
+    }
+    let cn = format!("order_force_{}", TimeScheme::CrankNicolson.name());
+    if result.summary.contains_key(&cn) {
+        out.push(Bound::floor(cn, json!(CN_FORCE_ORDER_FLOOR)));
+    }
+    out
+}
+
+/// Suite `theta-order`.
+pub struct ThetaOrder;
+
+impl Suite for ThetaOrder {
+    fn name(&self) -> &'static str {
+        "theta-order"
+    }
+    fn description(&self) -> &'static str {
+        "temporal order of backward Euler, Crank–Nicolson and Fractional-Step-θ, and of the force rule"
+    }
+    /// Level 2 in every profile: the solution lies in the discrete space, so a finer mesh
+    /// shows nothing more.
+    fn runs(&self, plan: &ReportPlan) -> Vec<SuiteOptions> {
+        vec![SuiteOptions::on(Levels { first: 2, last: 2 }, plan)]
+    }
+    fn run(&self, o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
+        let mut c = ThetaOrderConfig::default();
+        if let Some(l) = o.levels {
+            c.level = l.last;
+        }
+        c.solver = o.solver.clone();
+        run(&c)
+    }
+    fn bounds(&self, r: &SuiteResult) -> Vec<Bound> {
+        bounds(r)
+    }
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 //! with the dofs of their own cell (`element::Q2_CENTRE`). Writing a cell's dofs as interior
 //! `c` and exterior `r`, the system splits cell by cell and the interior unknowns can be
 //! eliminated before the global factorisation (Wilson 1974, "The static condensation
-//! algorithm", IJNME 8; issue #2 asks for exactly this):
+//! algorithm", IJNME 8):
 //!
 //! ```text
 //!   S = A_rr − Σ_cells A_rc A_cc⁻¹ A_cr,     S x_r = b_r − Σ_cells A_rc A_cc⁻¹ b_c,
@@ -36,6 +36,16 @@ pub struct CellBlocks {
 impl CellBlocks {
     pub fn n_cells(&self) -> usize {
         self.interior.len() / self.n_interior.max(1)
+    }
+
+    /// The dofs of an `n`-dof system that the condensed system keeps (every dof that is not
+    /// cell-interior), in increasing order: `kept[k]` is the full dof of condensed dof `k`.
+    pub fn kept_dofs(&self, n: usize) -> Vec<usize> {
+        let mut interior = vec![false; n];
+        for &i in &self.interior {
+            interior[i] = true;
+        }
+        (0..n).filter(|&d| !interior[d]).collect()
     }
 }
 
@@ -81,6 +91,11 @@ impl StaticCondensation {
         }
     }
 
+    /// The condensed matrix S of the last factorisation.
+    pub fn reduced_matrix(&self) -> Option<&CscMatrix> {
+        self.reduced.as_ref()
+    }
+
     /// Size of the condensed system of the last factorisation.
     pub fn reduced_n(&self) -> Option<usize> {
         self.reduced.as_ref().map(|m| m.n())
@@ -123,33 +138,50 @@ impl StaticCondensation {
             solver: "condensation",
             detail: "cell blocks do not match the matrix pattern".into(),
         };
+        // full value position → reduced value position (for the Schur update)
+        let mut reduced_pos = vec![usize::MAX; full.nnz()];
+        for &(f, r) in &copy {
+            reduced_pos[f] = r;
+        }
         let (ni, ne) = (b.n_interior, b.n_exterior);
         let nc = b.n_cells();
         let mut cc = Vec::with_capacity(nc * ni * ni);
         let mut cr = Vec::with_capacity(nc * ni * ne);
         let mut rc = Vec::with_capacity(nc * ne * ni);
         let mut s = Vec::with_capacity(nc * ne * ne);
+        // positions of a cell's entries: each of its columns scattered into `slot` (row →
+        // position), which is cheaper than a binary search per entry
+        let mut slot = vec![usize::MAX; n];
+        let mut pos = vec![0usize; (ni + ne) * (ni + ne)];
         for c in 0..nc {
             let int = &b.interior[c * ni..(c + 1) * ni];
             let ext = &b.exterior[c * ne..(c + 1) * ne];
-            for &i in int {
-                for &j in int {
-                    cc.push(full.position(i, j).ok_or_else(missing)?);
+            let dofs = || int.iter().chain(ext);
+            for (jl, &j) in dofs().enumerate() {
+                for k in cp[j]..cp[j + 1] {
+                    slot[ri[k]] = k;
                 }
-                for &j in ext {
-                    cr.push(full.position(i, j).ok_or_else(missing)?);
+                for (il, &i) in dofs().enumerate() {
+                    let k = slot[i];
+                    if k < cp[j] || k >= cp[j + 1] || ri[k] != i {
+                        return Err(missing());
+                    }
+                    pos[il * (ni + ne) + jl] = k;
                 }
             }
-            for &i in ext {
-                for &j in int {
-                    rc.push(full.position(i, j).ok_or_else(missing)?);
-                }
-                for &j in ext {
-                    s.push(
-                        reduced
-                            .position(reduced_of[i], reduced_of[j])
-                            .ok_or_else(missing)?,
-                    );
+            let at = |il: usize, jl: usize| pos[il * (ni + ne) + jl];
+            for il in 0..ni {
+                cc.extend((0..ni).map(|jl| at(il, jl)));
+                cr.extend((0..ne).map(|jl| at(il, ni + jl)));
+            }
+            for il in 0..ne {
+                rc.extend((0..ni).map(|jl| at(ni + il, jl)));
+                for jl in 0..ne {
+                    let r = reduced_pos[at(ni + il, ni + jl)];
+                    if r == usize::MAX {
+                        return Err(missing());
+                    }
+                    s.push(r);
                 }
             }
         }
@@ -303,16 +335,17 @@ impl LinearSolver for StaticCondensation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::flow::{dirichlet_everywhere, SteadyFlow};
+    use crate::fem::mesh::QuadMesh;
+    use crate::flow::boundary::dirichlet_everywhere;
+    use crate::flow::navier_stokes::ViscousForm;
+    use crate::flow::steady::SteadyFlow;
     use crate::linsolve::faer_lu::FaerLu;
-    use crate::mesh::QuadMesh;
-    use crate::navier_stokes::ViscousForm;
     use crate::newton::NewtonSettings;
 
     #[test]
     fn condensed_solve_equals_the_direct_solve() {
         let mesh = QuadMesh::distorted_unit_square(3);
-        let g = |p: [f64; 2]| [p[1] * (1.0 - p[1]), 0.3 * p[0]];
+        let g = |p: [f64; 2], _t: f64| [p[1] * (1.0 - p[1]), 0.3 * p[0]];
         let f = |p: [f64; 2]| [p[0].cos(), p[0] * p[1]];
         let problem = SteadyFlow {
             nu: 0.05,
@@ -320,6 +353,7 @@ mod tests {
             viscous: ViscousForm::Gradient,
             forcing: Some(&f),
             boundary: dirichlet_everywhere(&mesh, &g),
+            time: 0.0,
             quadrature: 3,
             newton: NewtonSettings::default(),
         };
@@ -336,7 +370,7 @@ mod tests {
         direct.factor(&jac).unwrap();
         let mut x_direct = r.clone();
         direct.solve_in_place(&mut x_direct).unwrap();
-        let blocks = Arc::new(asm.dofs.cell_blocks());
+        let blocks = Arc::new(crate::discretisation::cell_blocks(&asm.dofs));
         let mut sc = StaticCondensation::new(Box::new(FaerLu::new()), blocks);
         // factor twice: the second reuses the plan and the inner symbolic analysis
         for _ in 0..2 {

@@ -5,8 +5,9 @@
 //! (`sparse::linalg::lu::{supernodal, simplicial}`, `qr::{col_etree, postorder,
 //! column_counts_ata}`), which take an explicit column permutation, so the ordering can be
 //! chosen ([`Ordering`]): COLAMD as faer does, AMD on A + Aᵀ (Amestoy, Davis, Duff 1996; the
-//! ordering of UMFPACK's symmetric strategy), AMD on AᵀA, nested dissection (`nd.rs`),
-//! METIS on AᵀA (vendored METIS, `metis.rs`), or a permutation supplied by the caller. The pipeline
+//! ordering of UMFPACK's symmetric strategy), AMD on AᵀA, METIS on AᵀA (vendored METIS,
+//! `metis.rs`), a nested dissection of the mesh (`node_ordering.rs`: the default when the
+//! dof layout is known), or a permutation supplied by the caller. The pipeline
 //! after the ordering is the one of faer's `factorize_symbolic_lu`: column elimination
 //! tree of A·Q, its postorder, column counts of the Cholesky factor of (AQ)ᵀ(AQ) (the
 //! George–Ng bound on the LU structure under any row pivoting), then the
@@ -15,7 +16,7 @@
 //! Which ordering wins is decided by that bound: faer pivots strictly by magnitude, and in
 //! a saddle-point matrix the zero pressure block makes it leave the diagonal, so orderings
 //! for the symmetric structure (AMD on A + Aᵀ) lose badly; orderings for AᵀA win, nested
-//! dissection (METIS) most. See [`default_ordering`].
+//! dissection most. See [`default_ordering`] and [`Ordering::Nodes`].
 //!
 //! The symbolic analysis is kept while the matrix' pattern is the same `Arc` (pointer
 //! identity, see `sparse.rs`), so a Newton loop pays the ordering once per mesh.
@@ -40,8 +41,9 @@ use faer::sparse::linalg::{amd, colamd, qr, LuError, SymbolicSupernodalParams};
 use faer::sparse::{FaerError, SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Spec};
 
+use super::node_ordering::{DofNodes, NodeGraph};
 use super::{LinearSolver, LinearSolverError, SolverTimings};
-use crate::sparse::{CscMatrix, SparsityPattern};
+use crate::sparse::{ata_pattern, transpose_pattern, CscMatrix, SparsityPattern};
 
 const NAME: &str = "faer";
 
@@ -71,21 +73,27 @@ pub enum Ordering {
     /// bounds the LU factors under partial pivoting (George & Ng 1987), ordered by the
     /// minimum-degree heuristic COLAMD approximates without forming it.
     AmdAtA,
-    /// Nested dissection with separators that split G(AᵀA) (see `linsolve::nd`), AMD on
-    /// the small parts.
-    NestedDissection,
     /// METIS nested dissection on the pattern of AᵀA (Karypis & Kumar 1998), from the
     /// vendored METIS (`linsolve::metis`), in every build.
     Metis,
+    /// METIS nested dissection on the node graph (one vertex per mesh node, weighted by its
+    /// dofs), expanded to the dofs (`linsolve::node_ordering`).
+    Nodes {
+        nodes: Arc<DofNodes>,
+        graph: NodeGraph,
+    },
     /// A caller-supplied column permutation: `perm[k]` is the original column eliminated
     /// k-th. It is postordered on the column elimination tree (an equivalent reordering of
     /// the same elimination, done so supernodes are contiguous).
     Given(Vec<usize>),
 }
 
-/// The ordering [`FaerLu::new`] uses: METIS on AᵀA, in every build (vendored METIS).
+/// The ordering [`FaerLu::new`] uses when it knows only the matrix: METIS on AᵀA, in every
+/// build (vendored METIS). When the dof layout is known ([`FaerLu::for_layout`], what every
+/// suite and scene uses) the default is [`Ordering::Nodes`] with [`NodeGraph::Cells`]: less
+/// fill and a tenth of the ordering time (`linsolve::node_ordering`).
 ///
-/// Measured on the Stokes Q2/P1disc matrices L5–L7 (issue #2, one thread, numeric
+/// Measured on the Stokes Q2/P1disc matrices L5–L7 (one thread, numeric
 /// factorisation with the symbolic analysis reused) METIS gives the least fill of L+U and the
 /// fastest numeric factorisation (L6 ≈ 0.65×, L7 ≈ 0.55× the COLAMD time), at the price of a
 /// slower symbolic analysis that a Newton loop pays once per mesh; on the DFG 2D-1 level-3
@@ -93,8 +101,8 @@ pub enum Ordering {
 /// against COLAMD's 5.5 s, same run. COLAMD (`faer-colamd`) is the best of the orderings
 /// without METIS: AMD on A + Aᵀ more than doubles the fill (partial pivoting on the zero
 /// pressure block leaves the diagonal, so the symmetric structure AMD orders for is not the
-/// one the LU produces), AMD on AᵀA and this crate's level-structure nested dissection are
-/// 5–15% worse than COLAMD.
+/// one the LU produces), AMD on AᵀA and a pure-Rust level-structure nested dissection
+/// (since removed) were 5–15% worse than COLAMD.
 pub fn default_ordering() -> Ordering {
     Ordering::Metis
 }
@@ -106,8 +114,15 @@ impl Ordering {
             Ordering::Colamd => "colamd",
             Ordering::AmdSym => "amd(A+At)",
             Ordering::AmdAtA => "amd(AtA)",
-            Ordering::NestedDissection => "nd",
             Ordering::Metis => "metis(AtA)",
+            Ordering::Nodes {
+                graph: NodeGraph::Cells,
+                ..
+            } => "cells",
+            Ordering::Nodes {
+                graph: NodeGraph::QuotientAtA,
+                ..
+            } => "metis(nodes AtA)",
             Ordering::Given(_) => "given",
         }
     }
@@ -178,6 +193,16 @@ impl FaerLu {
     /// The default ordering ([`default_ordering`]), one thread.
     pub fn new() -> Self {
         Self::with_ordering(default_ordering())
+    }
+
+    /// The default ordering for a matrix whose dofs are described by `nodes`: the
+    /// nested dissection of the mesh's cells ([`NodeGraph::Cells`]), computed once per
+    /// layout.
+    pub fn for_layout(nodes: Arc<DofNodes>) -> Self {
+        Self::with_ordering(Ordering::Nodes {
+            nodes,
+            graph: NodeGraph::Cells,
+        })
     }
 
     pub fn with_ordering(ordering: Ordering) -> Self {
@@ -267,14 +292,14 @@ impl FaerLu {
         self.symbolic.as_ref().map(|s| s.col_perm.as_slice())
     }
 
-    /// Entries of the current factors: `(stored, nonzero)`, where `stored` counts every
-    /// value faer keeps for L and U (supernodal blocks include the explicit zeros of
-    /// relaxed amalgamation) and `nonzero` those that are not exactly zero, comparable to
-    /// UMFPACK's `lnz + unz − n`. The unit diagonal of L is not counted.
+    /// Entries of the current simplicial factors: `(stored, nonzero)`, where `stored`
+    /// counts every value faer keeps for L and U and `nonzero` those that are not exactly
+    /// zero, comparable to UMFPACK's `lnz + unz − n`. The unit diagonal of L is not counted.
     ///
-    /// faer 0.24 exposes no accessor for the supernodal factor storage, so this walks the
-    /// factor's `Debug` output (the only public view of it): a diagnostic costing about as
-    /// much as formatting every factor entry, meant for fill reports, not for solver loops.
+    /// `None` for a supernodal factorisation: faer 0.24 gives the simplicial factors
+    /// (`SimplicialLu::{l,u}_factor_unsorted`) but no accessor for the supernodal storage
+    /// (`SupernodalLu` has only `nrows`, `ncols`, `n_supernodes` and the solves). The
+    /// symbolic bound [`FactorStats::nnz_lu_bound`] is there for both.
     pub fn factor_entries(&self) -> Option<(usize, usize)> {
         if !self.factored {
             return None;
@@ -292,12 +317,7 @@ impl FaerLu {
                     nz(l.val()) + nz(u.val()) - n,
                 ))
             }
-            Numeric::Supernodal(lu) => {
-                let mut w = DebugCounter::default();
-                use std::fmt::Write;
-                write!(w, "{lu:?}").ok()?;
-                Some((w.stored, w.stored - w.zeros))
-            }
+            Numeric::Supernodal(_) => None,
         }
     }
 
@@ -351,14 +371,14 @@ impl FaerLu {
                 )
                 .map_err(|e| faer_err(e, n))?;
             }
-            Ordering::NestedDissection => {
-                fwd = super::nd::nested_dissection(pat);
+            Ordering::Metis => {
+                fwd = super::metis::metis_column_ordering(pat)?;
                 for (k, &j) in fwd.iter().enumerate() {
                     inv[j] = k;
                 }
             }
-            Ordering::Metis => {
-                fwd = super::metis::metis_column_ordering(pat)?;
+            Ordering::Nodes { nodes, graph } => {
+                fwd = super::node_ordering::node_ordering(pat, nodes, *graph)?;
                 for (k, &j) in fwd.iter().enumerate() {
                     inv[j] = k;
                 }
@@ -728,58 +748,6 @@ fn validate_pattern(p: &SparsityPattern) -> Result<(), LinearSolverError> {
     Ok(())
 }
 
-/// Pattern of AᵀA (symmetric, sorted columns, diagonal omitted): columns j and k are
-/// adjacent when they share a row of A.
-pub(crate) fn ata_pattern(p: &SparsityPattern) -> (Vec<usize>, Vec<usize>) {
-    let (n, cp, ri) = (p.n(), p.col_ptr(), p.row_idx());
-    let (tcp, tri, _) = transpose_pattern(p);
-    let mut mark = vec![usize::MAX; n];
-    let mut col_ptr = Vec::with_capacity(n + 1);
-    col_ptr.push(0);
-    let mut row_idx = Vec::new();
-    for j in 0..n {
-        let start = row_idx.len();
-        mark[j] = j;
-        for &i in &ri[cp[j]..cp[j + 1]] {
-            for &k in &tri[tcp[i]..tcp[i + 1]] {
-                if mark[k] != j {
-                    mark[k] = j;
-                    row_idx.push(k);
-                }
-            }
-        }
-        row_idx[start..].sort_unstable();
-        col_ptr.push(row_idx.len());
-    }
-    (col_ptr, row_idx)
-}
-
-/// Pattern of Aᵀ in CSC (sorted rows) with the source position of every entry.
-fn transpose_pattern(p: &SparsityPattern) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
-    let (n, cp, ri) = (p.n(), p.col_ptr(), p.row_idx());
-    let mut count = vec![0usize; n + 1];
-    for &i in ri {
-        count[i + 1] += 1;
-    }
-    for i in 0..n {
-        count[i + 1] += count[i];
-    }
-    let col_ptr = count.clone();
-    let mut next = count;
-    let mut row_idx = vec![0usize; ri.len()];
-    let mut src = vec![0usize; ri.len()];
-    // Visiting A column by column keeps each column of Aᵀ sorted.
-    for j in 0..n {
-        for (k, &i) in ri.iter().enumerate().take(cp[j + 1]).skip(cp[j]) {
-            let dst = next[i];
-            row_idx[dst] = j;
-            src[dst] = k;
-            next[i] += 1;
-        }
-    }
-    (col_ptr, row_idx, src)
-}
-
 fn oom(n: usize) -> LinearSolverError {
     LinearSolverError::OutOfMemory { solver: NAME, n }
 }
@@ -796,61 +764,6 @@ fn faer_err(e: FaerError, n: usize) -> LinearSolverError {
         FaerError::OutOfMemory => oom(n),
         FaerError::IndexOverflow => backend("index overflow".into()),
         _ => backend(format!("{e:?}")),
-    }
-}
-
-/// Counts the entries of the `l_val` and `ut_val` arrays in the `Debug` output of
-/// `SupernodalLu` (fields are `name: [v, v, ...]`, see `derive(Debug)` on the struct in
-/// faer 0.24 `sparse/linalg/lu.rs`).
-#[derive(Default)]
-struct DebugCounter {
-    field: String,
-    depth: usize,
-    counting: bool,
-    token: String,
-    stored: usize,
-    zeros: usize,
-}
-
-impl DebugCounter {
-    fn end_token(&mut self) {
-        if self.counting && !self.token.is_empty() {
-            self.stored += 1;
-            if self.token.parse::<f64>().is_ok_and(|v| v == 0.0) {
-                self.zeros += 1;
-            }
-        }
-        self.token.clear();
-    }
-}
-
-impl std::fmt::Write for DebugCounter {
-    fn write_str(&mut self, s: &str) -> std::fmt::Result {
-        for c in s.chars() {
-            match (c, self.depth) {
-                ('[', 0) => {
-                    let name = self.field.trim().trim_end_matches(':').trim();
-                    self.counting = name == "l_val" || name == "ut_val";
-                    self.depth = 1;
-                    self.token.clear();
-                }
-                ('[', _) => self.depth += 1,
-                (']', 1) => {
-                    self.end_token();
-                    self.depth = 0;
-                    self.counting = false;
-                    self.field.clear();
-                }
-                (']', _) if self.depth > 1 => self.depth -= 1,
-                (',', 0) | ('{', 0) | ('}', 0) => self.field.clear(),
-                (_, 0) => self.field.push(c),
-                (',', 1) => self.end_token(),
-                (' ', _) => {}
-                (_, 1) if self.counting => self.token.push(c),
-                _ => {}
-            }
-        }
-        Ok(())
     }
 }
 
@@ -915,7 +828,6 @@ pub(crate) mod tests {
             Ordering::Colamd,
             Ordering::AmdSym,
             Ordering::AmdAtA,
-            Ordering::NestedDissection,
             Ordering::Metis,
             Ordering::Given((0..n).rev().collect()),
         ]
@@ -1078,7 +990,7 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn factor_entries_counts_the_supernodal_storage() {
+    fn factor_entries_counts_the_simplicial_factors() {
         // Diagonal matrix: L = I, U = D, so exactly n stored entries, n nonzero ones.
         let n = 5;
         let pat = Arc::new(SparsityPattern::from_columns(
@@ -1090,13 +1002,11 @@ pub(crate) mod tests {
             .iter_mut()
             .enumerate()
             .for_each(|(k, v)| *v = 1.0 + k as f64);
-        for sn in [false, true] {
-            let mut s = FaerLu::with_ordering(Ordering::Colamd);
-            s.force_supernodal = Some(sn);
-            s.factor(&a).unwrap();
-            let (stored, nonzero) = s.factor_entries().unwrap();
-            assert!(stored >= n && nonzero == n, "{sn}: {stored} {nonzero}");
-        }
+        let mut s = FaerLu::with_ordering(Ordering::Colamd);
+        s.force_supernodal = Some(false);
+        assert_eq!(s.factor_entries(), None, "nothing factored yet");
+        s.factor(&a).unwrap();
+        assert_eq!(s.factor_entries(), Some((n, n)));
         // A dense 4×4: L+U holds all 16 entries.
         let n = 4;
         let pat = Arc::new(SparsityPattern::from_columns(
@@ -1109,8 +1019,14 @@ pub(crate) mod tests {
             .enumerate()
             .for_each(|(k, v)| *v = 1.0 + (k * k % 7) as f64);
         let mut s = FaerLu::with_ordering(Ordering::Colamd);
-        s.force_supernodal = Some(true);
+        s.force_supernodal = Some(false);
         s.factor(&a).unwrap();
         assert_eq!(s.factor_entries().unwrap().0, 16);
+        // the supernodal storage is not public in faer 0.24
+        let mut s = FaerLu::with_ordering(Ordering::Colamd);
+        s.force_supernodal = Some(true);
+        s.factor(&a).unwrap();
+        assert!(s.stats().unwrap().supernodal);
+        assert_eq!(s.factor_entries(), None);
     }
 }

@@ -5,9 +5,14 @@ use crate::sparse::CscMatrix;
 
 pub mod condensation;
 pub mod faer_lu;
+pub mod krylov;
 pub mod metis;
-pub mod nd;
-pub mod testmat;
+pub mod multigrid;
+pub mod node_ordering;
+// Generated Q2/P1disc saddle-point matrices for the solver tests; the LU benchmark and the
+// `lu_orderings` example include the same file by path.
+#[cfg(test)]
+pub(crate) mod testmat;
 #[cfg(feature = "umfpack")]
 pub mod umfpack;
 
@@ -53,25 +58,56 @@ pub trait LinearSolver: Send {
     /// Overwrites `rhs` with `A⁻¹ rhs` for the last factored `A`.
     fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<(), LinearSolverError>;
     fn timings(&self) -> SolverTimings;
+    /// Iterations of the last solve for an iterative solver (multigrid); 0 for direct ones.
+    fn iterations(&self) -> usize {
+        0
+    }
 }
 
-/// Names accepted by [`solver_by_name`].
+/// Linear solver names: the back ends accepted by [`solver_by_name`] and
+/// [`solver_for_layout`], and the multigrid ([`multigrid::NAMES`]), which only
+/// `crate::discretisation::linear_solver` builds (it needs the mesh levels).
 pub fn available_solvers() -> Vec<&'static str> {
     let mut v = vec!["faer", "faer-colamd", "faer-metis"];
     if cfg!(feature = "umfpack") {
         v.push("umfpack");
     }
+    v.extend(multigrid::NAMES);
     v
 }
 
-/// The default back end (faer's sparse LU).
+/// The default back end (faer's sparse LU) for a matrix known only by its pattern.
 pub fn default_solver() -> Box<dyn LinearSolver> {
     Box::new(faer_lu::FaerLu::new())
 }
 
+/// A back end by name ([`available_solvers`]) for a matrix known only by its pattern
+/// (`faer` then orders by METIS on AᵀA, see [`solver_for_layout`] for the mesh ordering).
 pub fn solver_by_name(name: &str) -> Result<Box<dyn LinearSolver>, LinearSolverError> {
+    back_end(name, None)
+}
+
+/// A back end by name ([`available_solvers`]) for the systems whose unknowns have the mesh
+/// structure `nodes`: `faer` then orders by the nested dissection of the mesh's cells
+/// ([`node_ordering`]), computed once for the solver's whole life; `faer-metis` keeps METIS
+/// on the dof graph of AᵀA for comparison. `crate::discretisation::linear_solver` builds
+/// the layout from a dof map.
+pub fn solver_for_layout(
+    name: &str,
+    nodes: node_ordering::DofNodes,
+) -> Result<Box<dyn LinearSolver>, LinearSolverError> {
+    back_end(name, Some(nodes))
+}
+
+fn back_end(
+    name: &str,
+    nodes: Option<node_ordering::DofNodes>,
+) -> Result<Box<dyn LinearSolver>, LinearSolverError> {
     match name {
-        "faer" => Ok(Box::new(faer_lu::FaerLu::new())),
+        "faer" => Ok(Box::new(match nodes {
+            Some(nodes) => faer_lu::FaerLu::for_layout(std::sync::Arc::new(nodes)),
+            None => faer_lu::FaerLu::new(),
+        })),
         "faer-colamd" => Ok(Box::new(faer_lu::FaerLu::with_ordering(
             faer_lu::Ordering::Colamd,
         ))),
@@ -80,6 +116,13 @@ pub fn solver_by_name(name: &str) -> Result<Box<dyn LinearSolver>, LinearSolverE
         ))),
         #[cfg(feature = "umfpack")]
         "umfpack" => Ok(Box::new(umfpack::Umfpack::new())),
+        name if multigrid::NAMES.contains(&name) => Err(LinearSolverError::Backend {
+            solver: "multigrid",
+            detail: format!(
+                "`{name}` needs the mesh levels (a dof map, `discretisation::linear_solver`) \
+                 and is not combined with `+sc`"
+            ),
+        }),
         _ => Err(LinearSolverError::Unknown(
             name.to_string(),
             available_solvers().join(", "),

@@ -1,0 +1,112 @@
+//! What every part of the harness shares: its error type, the linear solver by name, the
+//! range of refinement levels, the median of timing repeats, and the published numbers in
+//! `references/`. It depends on nothing else in the crate, so suites, scenes and the
+//! report can all use it without depending on each other.
+
+use eulerfsi::flow::steady::FlowError;
+use eulerfsi::linsolve::LinearSolverError;
+
+/// An inclusive range of refinement levels, written `A..B` on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Levels {
+    pub first: usize,
+    pub last: usize,
+}
+
+impl Levels {
+    pub fn iter(&self) -> impl Iterator<Item = usize> {
+        self.first..=self.last
+    }
+}
+
+impl std::str::FromStr for Levels {
+    type Err = String;
+    /// `A..B` (inclusive) or a single level `A`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        let parse = |t: &str| {
+            t.trim().parse::<usize>().map_err(|_| {
+                format!("`{s}` is not a level range: expected A..B with whole numbers, e.g. 2..6")
+            })
+        };
+        let (first, last) = match s.split_once("..") {
+            Some((a, b)) => (parse(a)?, parse(b.trim_start_matches('='))?),
+            None => {
+                let l = parse(s)?;
+                (l, l)
+            }
+        };
+        if first > last {
+            return Err(format!("level range `{s}` is empty: {first} > {last}"));
+        }
+        if last > 10 {
+            return Err(format!(
+                "level {last} is beyond what this machine can hold (at most 10)"
+            ));
+        }
+        Ok(Levels { first, last })
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum HarnessError {
+    #[error(transparent)]
+    Flow(#[from] FlowError),
+    #[error(transparent)]
+    Setup(#[from] eulerfsi::discretisation::SetupError),
+    #[error(transparent)]
+    Newton(#[from] eulerfsi::newton::NewtonError),
+    #[error(transparent)]
+    Step(#[from] eulerfsi::time::stepper::StepError),
+    #[error(transparent)]
+    Linear(#[from] LinearSolverError),
+    #[error(transparent)]
+    FluidSolid(#[from] eulerfsi::solid::fluid_solid::FluidSolidError),
+    #[error(transparent)]
+    LevelSet(#[from] eulerfsi::solid::level_set::LevelSetError),
+    #[error("{0}")]
+    Other(String),
+}
+
+/// A linear solver by name for systems on `dofs` ([`eulerfsi::discretisation::linear_solver`]:
+/// a back end such as `faer` or `umfpack`, optionally followed by `+sc` for the static
+/// condensation of the cell-interior Q2 dofs in front of it).
+pub fn make_solver(
+    name: &str,
+    dofs: &eulerfsi::fem::dofmap::DofMap,
+) -> Result<Box<dyn eulerfsi::linsolve::LinearSolver>, HarnessError> {
+    Ok(eulerfsi::discretisation::linear_solver(name, dofs)?)
+}
+
+/// Median of samples (mean of the middle two for an even count).
+pub fn median(samples: &[f64]) -> f64 {
+    if samples.is_empty() {
+        return f64::NAN;
+    }
+    let mut s = samples.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    let n = s.len();
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+/// The repository's `references/` directory (published and peer numbers with sources).
+pub fn references_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../references")
+}
+
+/// Reads one reference JSON file from `references/`.
+pub fn reference(name: &str) -> Result<serde_json::Value, HarnessError> {
+    let path = references_dir().join(name);
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        HarnessError::Other(format!("cannot read reference {}: {e}", path.display()))
+    })?;
+    serde_json::from_str(&text).map_err(|e| {
+        HarnessError::Other(format!(
+            "reference {} is not valid JSON: {e}",
+            path.display()
+        ))
+    })
+}

@@ -1,0 +1,295 @@
+//! The two-particle scenes of thesis §4.2 as suites (SPEC §4): `couette-race` (the time at
+//! which disk B overtakes disk A in annular Couette flow, and the closest approach of their
+//! interfaces) and `two-balls-shear` (two disks in shear with do-nothing or periodic sides:
+//! per-disk area change, roll-over as the change of the centroids' x order, radius
+//! deviation at the end). Both run the built-in scenes through `scene::run` (the same set-up
+//! as `eulerfsi run`) and read the per-solid columns of `type = "solids"`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use serde_json::{json, Map, Value};
+
+use crate::results::{Row, SuiteResult};
+use crate::scene::run::{run, RunOptions, RunSummary};
+use crate::suites::{HarnessError, Levels};
+
+/// The thesis' crossover times (§4.2.1) by wall speed.
+pub const THESIS_CROSSOVER: [(f64, f64); 2] = [(0.1, 6.0), (0.2, 3.0)];
+
+fn scratch(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("eulerfsi-{name}-{}", std::process::id()))
+}
+
+/// A finished scene: its summary, the rows of its time series, the mesh size h.
+type SceneRun = (RunSummary, Vec<Map<String, Value>>, f64);
+
+/// Runs a built-in scene with overrides; the summary and the rows of its time series.
+fn run_scene(
+    name: &str,
+    sets: &[String],
+    tag: &str,
+    verbose: bool,
+) -> Result<SceneRun, HarnessError> {
+    let scene =
+        crate::scene::resolve(name, sets).map_err(|e| HarnessError::Other(e.to_string()))?;
+    // h: the longest cell edge (as the smoothing widths of the elastic model)
+    let mesh = scene.coarse_mesh.refined(scene.level());
+    let h = mesh
+        .edges
+        .iter()
+        .map(|&[a, b]| {
+            let (p, q) = (mesh.vertices[a], mesh.vertices[b]);
+            (p[0] - q[0]).hypot(p[1] - q[1])
+        })
+        .fold(0.0, f64::max);
+    let out = scratch(tag);
+    let summary = run(
+        &scene,
+        &RunOptions {
+            out: out.clone(),
+            progress: false,
+            verbose,
+        },
+    )
+    .map_err(|e| HarnessError::Other(e.to_string()))?;
+    let text = std::fs::read_to_string(&summary.json)
+        .map_err(|e| HarnessError::Other(format!("{}: {e}", summary.json.display())))?;
+    let doc: Value = serde_json::from_str(&text).map_err(|e| HarnessError::Other(e.to_string()))?;
+    let rows = doc["rows"]
+        .as_array()
+        .map(|r| r.iter().filter_map(|v| v.as_object().cloned()).collect())
+        .unwrap_or_default();
+    let _ = std::fs::remove_dir_all(&out);
+    Ok((summary, rows, h))
+}
+
+fn col(r: &Map<String, Value>, k: &str) -> f64 {
+    r.get(k).and_then(Value::as_f64).unwrap_or(f64::NAN)
+}
+
+/// The first time at which `f` (sampled per row) changes sign, by linear interpolation.
+fn first_sign_change(
+    rows: &[Map<String, Value>],
+    f: impl Fn(&Map<String, Value>) -> f64,
+) -> Option<f64> {
+    let samples: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|r| (col(r, "t"), f(r)))
+        .filter(|(_, v)| v.is_finite())
+        .collect();
+    samples.windows(2).find_map(|w| {
+        let ((t0, f0), (t1, f1)) = (w[0], w[1]);
+        (f0 != 0.0 && f0.signum() != f1.signum()).then(|| t0 + (t1 - t0) * f0 / (f0 - f1))
+    })
+}
+
+/// `couette-race` at the wall speeds and levels: the crossover time (the first time the
+/// centres of A and B are at the same angle) and the smallest distance between the two
+/// interfaces over the run. T = 0.8/v_wall (33 % past the expected crossover).
+pub fn run_couette_race(
+    levels: Levels,
+    speeds: &[f64],
+    verbose: bool,
+) -> Result<SuiteResult, HarnessError> {
+    let mut result = SuiteResult::new("couette-race");
+    for level in levels.iter() {
+        for &v in speeds {
+            let started = Instant::now();
+            let sets = vec![
+                format!("level={level}"),
+                format!("parameters.V={v}"),
+                format!("time.t-end={}", 0.8 / v),
+                "output.vtk=false".into(),
+            ];
+            let (summary, rows, h) = run_scene(
+                "couette-race",
+                &sets,
+                &format!("couette-{level}-{v}"),
+                verbose,
+            )?;
+            // the angle by which A leads B, unwrapped to (−π, π]: starts at Δθ₀ = 0.43
+            let lead = |r: &Map<String, Value>| {
+                let a = col(r, "cy_1").atan2(col(r, "cx_1"));
+                let b = col(r, "cy_2").atan2(col(r, "cx_2"));
+                let d = a - b;
+                (d + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+                    - std::f64::consts::PI
+            };
+            let crossover = first_sign_change(&rows, lead);
+            let min_gap = rows
+                .iter()
+                .map(|r| col(r, "min_gap"))
+                .filter(|g| g.is_finite())
+                .fold(f64::NAN, f64::min);
+            let thesis = THESIS_CROSSOVER
+                .iter()
+                .find(|(s, _)| (s - v).abs() < 1e-12)
+                .map(|p| p.1);
+            let max_curves = rows.iter().map(|r| col(r, "curves")).fold(0.0f64, f64::max);
+            let mut row = Row::new();
+            row.insert("v_wall".into(), json!(v));
+            row.insert("max_curves".into(), json!(max_curves));
+            row.insert("level".into(), json!(level));
+            row.insert("h".into(), json!(h));
+            row.insert("crossover_t".into(), json!(crossover));
+            row.insert("thesis_crossover_t".into(), json!(thesis));
+            row.insert("min_gap".into(), json!(min_gap));
+            row.insert("min_gap_h".into(), json!(min_gap / h));
+            row.insert("t_reached".into(), json!(summary.t));
+            row.insert("failure".into(), json!(summary.failure.unwrap_or_default()));
+            row.insert("ndof".into(), json!(summary.ndof));
+            row.insert("wall_s".into(), json!(started.elapsed().as_secs_f64()));
+            result.rows.push(row);
+        }
+    }
+    result
+        .meta
+        .insert("key_columns".into(), json!(["v_wall", "level"]));
+    result.meta.insert("time_columns".into(), json!(["wall_s"]));
+    result.meta.insert(
+        "title".into(),
+        json!("couette-race: B overtakes A in annular Couette flow (thesis §4.2.1)"),
+    );
+    result.meta.insert(
+        "description".into(),
+        json!("Crossover time: the first time the centroids of the two disks are at the same angle (linear interpolation between steps); min_gap: the smallest distance between the two interface polylines over the run (0.8/v_wall time units). Thesis: 6 (v_wall = 0.1) and 3 (0.2)."),
+    );
+    Ok(result)
+}
+
+/// `two-balls-shear` with do-nothing and periodic sides at the levels: time reached, the
+/// worst disk's largest area change against its own initial area, whether (and when) the
+/// centroids' x order swapped (roll-over), and the radius deviation at the end in units of h.
+pub fn run_two_balls_shear(
+    levels: Levels,
+    bcs: &[&str],
+    verbose: bool,
+) -> Result<SuiteResult, HarnessError> {
+    let mut result = SuiteResult::new("two-balls-shear");
+    for level in levels.iter() {
+        for &bc in bcs {
+            let scene = match bc {
+                "do-nothing" => "two-balls-shear",
+                "periodic" => "two-balls-shear-periodic",
+                other => {
+                    return Err(HarnessError::Other(format!(
+                        "two-balls-shear: unknown bc `{other}`; expected do-nothing or periodic"
+                    )))
+                }
+            };
+            let started = Instant::now();
+            let sets = vec![format!("level={level}"), "output.vtk=false".into()];
+            let (summary, rows, h) =
+                run_scene(scene, &sets, &format!("two-balls-{level}-{bc}"), verbose)?;
+            let first = rows.first().cloned().unwrap_or_default();
+            let mut max_change = 0.0f64;
+            for r in &rows {
+                for i in 1..=2 {
+                    let (a0, a) = (
+                        col(&first, &format!("area_{i}")),
+                        col(r, &format!("area_{i}")),
+                    );
+                    let change = 100.0 * (a - a0).abs() / a0;
+                    // a disk without a component (merged, lost) counts as lost entirely
+                    max_change = max_change.max(if change.is_finite() { change } else { 100.0 });
+                }
+            }
+            let last = rows.last().cloned().unwrap_or_default();
+            let radius_dev_end = (1..=2)
+                .map(|i| col(&last, &format!("radius_dev_{i}")))
+                .fold(0.0f64, |m, v| if v.is_nan() { f64::NAN } else { m.max(v) });
+            let roll_over = first_sign_change(&rows, |r| col(r, "cx_1") - col(r, "cx_2"));
+            let min_gap = rows
+                .iter()
+                .map(|r| col(r, "min_gap"))
+                .filter(|g| g.is_finite())
+                .fold(f64::NAN, f64::min);
+            let max_curves = rows.iter().map(|r| col(r, "curves")).fold(0.0f64, f64::max);
+            let mut row = Row::new();
+            row.insert("bc".into(), json!(bc));
+            row.insert("max_curves".into(), json!(max_curves));
+            row.insert("level".into(), json!(level));
+            row.insert("reinit".into(), json!("none"));
+            row.insert("h".into(), json!(h));
+            row.insert("t_reached".into(), json!(summary.t));
+            row.insert("t_end".into(), json!(10.0));
+            row.insert("failure".into(), json!(summary.failure.unwrap_or_default()));
+            row.insert("max_area_change_pct".into(), json!(max_change));
+            row.insert("radius_dev_end_h".into(), json!(radius_dev_end / h));
+            row.insert("roll_over_t".into(), json!(roll_over));
+            row.insert("min_gap".into(), json!(min_gap));
+            row.insert(
+                "cx_end".into(),
+                json!([col(&last, "cx_1"), col(&last, "cx_2")]),
+            );
+            row.insert("ndof".into(), json!(summary.ndof));
+            row.insert("wall_s".into(), json!(started.elapsed().as_secs_f64()));
+            result.rows.push(row);
+        }
+    }
+    result
+        .meta
+        .insert("key_columns".into(), json!(["bc", "level", "reinit"]));
+    result.meta.insert("time_columns".into(), json!(["wall_s"]));
+    result.meta.insert(
+        "title".into(),
+        json!("two-balls-shear: two disks in shear, do-nothing and periodic sides (thesis §4.2.2)"),
+    );
+    result.meta.insert(
+        "description".into(),
+        json!("max_area_change_pct: the worst disk's largest |A(t) − A(0)|/A(0) over the run; roll_over_t: the first time the centroids' x order swaps (null: never); radius_dev_end_h: the larger of the two disks' max | |x − c| − r | at the end, in units of h."),
+    );
+    Ok(result)
+}
+
+/// Suite `couette-race`.
+pub struct CouetteRace;
+
+impl super::Suite for CouetteRace {
+    fn name(&self) -> &'static str {
+        "couette-race"
+    }
+    fn description(&self) -> &'static str {
+        "two disks in annular Couette flow (thesis §4.2.1): crossover time against the thesis' 6 and 3, closest approach"
+    }
+    /// Nightly: level 3 (about 8 minutes for both wall speeds); quick: level 2.
+    fn runs(&self, plan: &super::ReportPlan) -> Vec<super::SuiteOptions> {
+        let l = if plan.is_quick() { 2 } else { 3 };
+        vec![super::SuiteOptions::on(Levels { first: l, last: l }, plan)]
+    }
+    fn run(&self, o: &super::SuiteOptions) -> Result<SuiteResult, HarnessError> {
+        let levels = o.levels.unwrap_or(Levels { first: 3, last: 3 });
+        run_couette_race(levels, &[0.1, 0.2], o.verbose)
+    }
+    /// None yet: the crossover is compared with the thesis in the table (level 3 at
+    /// v_wall = 0.1 lies 10.5 % early), not judged.
+    fn bounds(&self, _: &SuiteResult) -> Vec<crate::results::Bound> {
+        Vec::new()
+    }
+}
+
+/// Suite `two-balls-shear`.
+pub struct TwoBallsShear;
+
+impl super::Suite for TwoBallsShear {
+    fn name(&self) -> &'static str {
+        "two-balls-shear"
+    }
+    fn description(&self) -> &'static str {
+        "two disks in shear (thesis §4.2.2, SPEC §4), do-nothing and periodic sides: per-disk area, roll-over, recovery"
+    }
+    /// Nightly: level 3; quick: level 2.
+    fn runs(&self, plan: &super::ReportPlan) -> Vec<super::SuiteOptions> {
+        let l = if plan.is_quick() { 2 } else { 3 };
+        vec![super::SuiteOptions::on(Levels { first: l, last: l }, plan)]
+    }
+    fn run(&self, o: &super::SuiteOptions) -> Result<SuiteResult, HarnessError> {
+        let levels = o.levels.unwrap_or(Levels { first: 3, last: 3 });
+        run_two_balls_shear(levels, &["do-nothing", "periodic"], o.verbose)
+    }
+    /// None yet: SPEC §4's set-up lets no roll-over happen (the disks end ±0.49 apart).
+    fn bounds(&self, _: &SuiteResult) -> Vec<crate::results::Bound> {
+        Vec::new()
+    }
+}

@@ -1,0 +1,239 @@
+//! Time-dependent incompressible flow: θ-scheme steps solved monolithically by Newton.
+//!
+//! Each sub-step of the chosen [`TimeScheme`] is a nonlinear saddle-point problem in
+//! (uⁿ⁺¹, pⁿ⁺¹) (thesis §2.7–2.8): the Dirichlet values are set to g(tⁿ⁺¹), the kernel is
+//! [`NavierStokes`] with θᵢ, 1/kᵢ and the forcing at both ends, and Newton starts from uⁿ.
+//! The stepping itself is the shared θ-stepper ([`crate::time::stepper`]); this module
+//! gives it the flow's data and kernel.
+
+use crate::discretisation::{Discretisation, SetupError};
+use crate::fem::assembly::CellKernel;
+use crate::fem::dofmap::{Field, FieldSet};
+use crate::fem::mesh::QuadMesh;
+use crate::flow::boundary::{apply_velocity_data, dirichlet_parts, SpaceTimeVector, VelocityBc};
+use crate::flow::forces::volume_force;
+use crate::flow::navier_stokes::{NavierStokes, ViscousForm};
+use crate::linsolve::LinearSolver;
+use crate::newton::{NewtonReport, NewtonSettings};
+use crate::time::scheme::TimeScheme;
+use crate::time::stepper::{self, StepError, ThetaProblem, TimeState};
+
+/// An unsteady (Navier–)Stokes problem.
+pub struct UnsteadyFlow<'a> {
+    pub rho: f64,
+    pub nu: f64,
+    pub convection: bool,
+    pub viscous: ViscousForm,
+    pub forcing: Option<&'a SpaceTimeVector>,
+    pub boundary: Vec<(&'a str, VelocityBc<'a>)>,
+    pub scheme: TimeScheme,
+    pub quadrature: usize,
+    pub newton: NewtonSettings,
+    /// Times at which the data jump: a step that starts at one of them takes
+    /// [`TimeScheme::substeps_after_discontinuity`] (Rannacher's start-up for CN).
+    pub discontinuities: Vec<f64>,
+}
+
+impl<'a> UnsteadyFlow<'a> {
+    /// The discretisation of the flow fields on `mesh`; the state starts from `initial(x)`
+    /// for the velocity (nodal interpolation) and zero pressure, at time `t0`.
+    pub fn start(
+        &self,
+        mesh: &QuadMesh,
+        initial: &dyn Fn([f64; 2]) -> [f64; 2],
+        t0: f64,
+    ) -> Result<TimeState, SetupError> {
+        let disc = Discretisation::new(
+            mesh,
+            &FieldSet::flow(),
+            &dirichlet_parts(&self.boundary),
+            self.quadrature,
+        )?;
+        let dofs = disc.dofs();
+        let (u1, u2) = (dofs.offset(Field::U1), dofs.offset(Field::U2));
+        let mut x = vec![0.0; dofs.n_dofs];
+        for (node, p) in dofs.q2_coords.iter().enumerate() {
+            let v = initial(*p);
+            x[u1 + node] = v[0];
+            x[u2 + node] = v[1];
+        }
+        apply_velocity_data(&disc, &self.boundary, &mut x, t0);
+        Ok(TimeState::new(disc, x, t0))
+    }
+
+    /// Advances `state` by one macro step of size `k` (all sub-steps of the scheme).
+    pub fn step(
+        &self,
+        state: &mut TimeState,
+        k: f64,
+        solver: &mut dyn LinearSolver,
+    ) -> Result<Vec<NewtonReport>, StepError> {
+        stepper::step(self, state, k, solver)
+    }
+
+    /// The force (F_x, F_y) the flow exerts on boundary part `part` during the last
+    /// sub-step, with the time it belongs to ([`crate::flow::forces`]: the step's own
+    /// residual, attributed to tⁿ + θk); `None` before the first step.
+    pub fn force(&self, state: &TimeState, part: usize) -> Option<(f64, [f64; 2])> {
+        let last = state.last_substep.as_ref()?;
+        let t_new = last.t_old + last.k;
+        let force = self.with_kernel(last.k, last.theta, last.t_old, t_new, &mut |kernel| {
+            volume_force(
+                &state.disc.mesh,
+                state.assembler(),
+                kernel,
+                &state.x,
+                &last.x_old,
+                part,
+            )
+        });
+        Some((last.t_old + last.theta * last.k, force))
+    }
+
+    /// The steady operator's force on `part` at the state (the initial state of a run,
+    /// before any step).
+    pub fn steady_force(&self, state: &TimeState, part: usize) -> [f64; 2] {
+        let kernel = NavierStokes {
+            rho: self.rho,
+            ..NavierStokes::steady(self.nu, self.convection, self.viscous, None)
+        };
+        volume_force(
+            &state.disc.mesh,
+            state.assembler(),
+            &kernel,
+            &state.x,
+            &[],
+            part,
+        )
+    }
+}
+
+impl ThetaProblem for UnsteadyFlow<'_> {
+    type State = TimeState;
+
+    fn scheme(&self) -> TimeScheme {
+        self.scheme
+    }
+
+    fn discontinuities(&self) -> &[f64] {
+        &self.discontinuities
+    }
+
+    fn newton(&self) -> &NewtonSettings {
+        &self.newton
+    }
+
+    fn may_extrapolate(&self) -> bool {
+        true
+    }
+
+    fn prepare(&self, state: &mut TimeState, t_new: f64) {
+        apply_velocity_data(&state.disc, &self.boundary, &mut state.x, t_new);
+    }
+
+    fn with_kernel<R>(
+        &self,
+        k: f64,
+        theta: f64,
+        t_old: f64,
+        t_new: f64,
+        run: &mut dyn FnMut(&dyn CellKernel) -> R,
+    ) -> R {
+        let f_new = self.forcing.map(|f| move |x: [f64; 2]| f(x, t_new));
+        let f_old = self.forcing.map(|f| move |x: [f64; 2]| f(x, t_old));
+        let kernel = NavierStokes {
+            theta,
+            rho: self.rho,
+            inv_dt: 1.0 / k,
+            forcing_old: f_old.as_ref().map(|f| f as _),
+            ..NavierStokes::steady(
+                self.nu,
+                self.convection,
+                self.viscous,
+                f_new.as_ref().map(|f| f as _),
+            )
+        };
+        run(&kernel)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::newton::{JacobianUpdate, KrylovSettings};
+
+    /// A few Fractional-Step-θ steps of a driven cavity flow (ν = 0.01) with exact Newton,
+    /// chord steps (their factorisation dropped at every sub-step) and Krylov acceleration
+    /// (the factorisation kept across sub-steps as the preconditioner).
+    fn cavity(jacobian: JacobianUpdate) -> (Vec<f64>, usize, usize) {
+        let mesh = QuadMesh::unit_square(3);
+        // a regularised lid (zero at the corners and on the other walls), switched on
+        let lid = |p: [f64; 2], t: f64| {
+            let bump = 16.0 * p[0] * p[0] * (1.0 - p[0]) * (1.0 - p[0]);
+            [(1.0 - (-20.0 * t).exp()) * bump * p[1].powi(4), 0.0]
+        };
+        let flow = UnsteadyFlow {
+            rho: 1.0,
+            nu: 0.01,
+            convection: true,
+            viscous: ViscousForm::Gradient,
+            forcing: None,
+            boundary: mesh
+                .boundary_parts
+                .iter()
+                .map(|p| {
+                    (
+                        p.name.as_str(),
+                        VelocityBc::Dirichlet(&lid as &SpaceTimeVector),
+                    )
+                })
+                .collect(),
+            scheme: TimeScheme::FractionalStep,
+            quadrature: 3,
+            newton: NewtonSettings {
+                jacobian,
+                ..NewtonSettings::default()
+            },
+            discontinuities: Vec::new(),
+        };
+        let mut state = flow.start(&mesh, &|_| [0.0, 0.0], 0.0).unwrap();
+        let mut lu = crate::discretisation::linear_solver("faer+sc", state.dofs()).unwrap();
+        for _ in 0..4 {
+            flow.step(&mut state, 0.05, lu.as_mut()).unwrap();
+        }
+        assert_eq!(state.stats.factorisations, state.jacobian.factorisations);
+        assert_eq!(
+            state.stats.linear_iterations,
+            state.jacobian.linear_iterations
+        );
+        (
+            state.x,
+            state.stats.factorisations,
+            state.stats.linear_iterations,
+        )
+    }
+
+    #[test]
+    fn krylov_keeps_one_factorisation_across_fractional_step_substeps() {
+        let (exact, f_exact, _) = cavity(JacobianUpdate::EveryStep);
+        let (_, f_chord, _) = cavity(JacobianUpdate::WhileContracting { contraction: 0.5 });
+        let (x, f_krylov, iters) = cavity(JacobianUpdate::Krylov(KrylovSettings::default()));
+        // chord steps refactorise at least at every change of sub-step (8 of 12 sub-steps)
+        assert!(f_chord >= 8, "{f_chord}");
+        assert!(
+            f_krylov < f_chord && f_krylov < f_exact,
+            "{f_krylov} vs {f_chord}, {f_exact}"
+        );
+        assert!(iters > 0);
+        let diff = exact
+            .iter()
+            .zip(&x)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let scale = exact.iter().map(|a| a.abs()).fold(0.0, f64::max);
+        assert!(
+            diff <= 1e-8 * scale,
+            "max |x − x_exact| = {diff:e} (scale {scale:e})"
+        );
+    }
+}

@@ -1,0 +1,1065 @@
+//! Geometric multigrid for the monolithic Q2/P1disc systems, with a Vanka smoother.
+//!
+//! The level hierarchy is the one the meshes are built with: `QuadMesh::refine` numbers the
+//! children of cell c as 4c..4c+4, child k in quadrant k of the parent with the parent's
+//! orientation, and the Q2 nodes of a parent (vertices, edge midpoints, centre) are vertices
+//! of its children. So the coarse levels can be read off the finest dof map alone
+//! ([`Hierarchy::from_dofmap`]) as long as that structure holds, down to a coarsest level of
+//! at most [`MultigridSettings::coarsest_cells`] cells (or the coarse mesh the refinement
+//! started from).
+//!
+//! * Prolongation: the interpolation of the coarse function at the fine nodes. For Q2 the
+//!   fine node's reference coordinates in the parent cell are found by inverting the
+//!   parent's Q2 (isoparametric) map at the node's position, so the prolongation is exact on
+//!   curved boundary cells too, whatever the fine node placement (the transfinite
+//!   re-placement of `QuadMesh::refined` moves them off the parent's Q2 map by O(h³)). For
+//!   the non-parametric P1disc pressure (1, x − x_c, y − y_c) a linear function of the parent
+//!   is one of each child, re-expanded about the child's centre: exact.
+//! * Coarse operators: Galerkin products Pᵀ A P of the fine Jacobian. With nested spaces
+//!   (Q2 on straight cells, P1disc always) this is the rediscretised coarse operator of the
+//!   same bilinear form; it differs from rediscretisation in the nonlinear terms (the fine
+//!   velocity instead of its restriction in the convection, and the exact Newton
+//!   linearisation of whatever kernel assembled A). It needs nothing but the matrix, so the
+//!   multigrid is a [`LinearSolver`] like the direct back ends and serves every model.
+//! * Constrained rows (Dirichlet and the pinned pressure: identity rows in A) are found from
+//!   the matrix; the prolongation is truncated there, and a coarse dof is constrained when its
+//!   fine counterpart is (for P1disc: any child's; see [`prolongation`] for what the pinned
+//!   pressure costs the plain cycles).
+//! * Smoother: multiplicative (cell-by-cell Gauss–Seidel) Vanka, the local saddle-point
+//!   block of all a cell's dofs (18 velocity + 3 pressure for the flow, + 27 B for the
+//!   elastic model, + the centre dofs) solved exactly and damped (Vanka 1986, "Block-implicit
+//!   multigrid solution of Navier–Stokes equations in primitive variables", J. Comput. Phys.
+//!   65; for Q2/P1disc Turek 1999, "Efficient solvers for incompressible flow problems",
+//!   §3.2, the "full" Vanka variant). Forward sweeps before the coarse correction, backward
+//!   ones after.
+//! * Coarsest level: sparse LU (faer).
+//! * Cycle: V or W; used stand-alone ([`MgMode::Cycles`]) or as the preconditioner of
+//!   restarted FGMRES ([`MgMode::Fgmres`], `linsolve::krylov`).
+//!
+//! The local inverses are dense (nalgebra); the local blocks are at most 48 × 48.
+
+use std::time::Instant;
+
+use super::faer_lu::FaerLu;
+use super::krylov::{fgmres, GmresSettings};
+use super::{LinearSolver, LinearSolverError, SolverTimings};
+use crate::fem::dofmap::{DofMap, FieldKind};
+use crate::fem::element::{q2, Q2_NODES};
+use crate::sparse::{CscMatrix, SparsityPattern};
+use std::sync::Arc;
+
+const NAME: &str = "multigrid";
+
+/// How the multigrid solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MgMode {
+    /// Multigrid cycles alone until the relative residual is reached.
+    Cycles,
+    /// Restarted FGMRES with one cycle as the preconditioner.
+    Fgmres,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MultigridSettings {
+    pub mode: MgMode,
+    /// Coarse-grid corrections per level: 1 = V-cycle, 2 = W-cycle.
+    pub gamma: usize,
+    pub pre_smoothing: usize,
+    pub post_smoothing: usize,
+    /// Damping ω of the Vanka update.
+    pub damping: f64,
+    /// Coarsen while a level has more cells than this.
+    pub coarsest_cells: usize,
+    /// Converged when ‖b − A x‖₂ ≤ `rel_tol` ‖b‖₂.
+    pub rel_tol: f64,
+    /// Cycles (stand-alone) or FGMRES iterations before giving up.
+    pub max_iterations: usize,
+}
+
+impl Default for MultigridSettings {
+    fn default() -> Self {
+        Self {
+            mode: MgMode::Fgmres,
+            gamma: 1,
+            pre_smoothing: 2,
+            post_smoothing: 2,
+            damping: 1.0,
+            coarsest_cells: 16,
+            // a Newton step's solve: the MMS Stokes errors (levels 2-5) differ from faer+sc
+            // by at most 3.0e-8 (trapezoid L5 p_l2), as much as two LU orderings differ
+            // there (faer-metis+sc: 2.8e-8); 1e-12 changes nothing of that
+            rel_tol: 1e-10,
+            max_iterations: 200,
+        }
+    }
+}
+
+/// The solver names of the multigrid (`crate::discretisation::linear_solver`): `mg` is FGMRES
+/// preconditioned by one V(2,2)-cycle, `mg-cycles` the V-cycles alone.
+pub const NAMES: [&str; 2] = ["mg", "mg-cycles"];
+
+/// The settings a multigrid solver name stands for ([`NAMES`]).
+pub fn settings_by_name(name: &str) -> Option<MultigridSettings> {
+    match name {
+        "mg" => Some(MultigridSettings::default()),
+        "mg-cycles" => Some(MultigridSettings {
+            mode: MgMode::Cycles,
+            ..MultigridSettings::default()
+        }),
+        _ => None,
+    }
+}
+
+/// A sparse matrix by rows.
+#[derive(Debug, Clone, Default)]
+struct Csr {
+    n_cols: usize,
+    ptr: Vec<usize>,
+    idx: Vec<usize>,
+    val: Vec<f64>,
+}
+
+impl Csr {
+    fn n_rows(&self) -> usize {
+        self.ptr.len() - 1
+    }
+    fn row(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        (self.ptr[i]..self.ptr[i + 1]).map(move |k| (self.idx[k], self.val[k]))
+    }
+    fn from_rows(n_cols: usize, rows: Vec<Vec<(usize, f64)>>) -> Self {
+        let mut m = Csr {
+            n_cols,
+            ptr: vec![0],
+            ..Default::default()
+        };
+        for mut r in rows {
+            r.sort_by_key(|e| e.0);
+            for (j, v) in r {
+                m.idx.push(j);
+                m.val.push(v);
+            }
+            m.ptr.push(m.idx.len());
+        }
+        m
+    }
+    fn transpose(&self) -> Csr {
+        let mut rows = vec![Vec::new(); self.n_cols];
+        for i in 0..self.n_rows() {
+            for (j, v) in self.row(i) {
+                rows[j].push((i, v));
+            }
+        }
+        Csr::from_rows(self.n_rows(), rows)
+    }
+}
+
+/// The structure of one level: cells, their Q2 nodes and positions, the dofs of each cell.
+#[derive(Debug, Clone)]
+struct LevelLayout {
+    n_dofs: usize,
+    /// Q2 nodes of each cell in local Q2 order.
+    cell_q2: Vec<[usize; 9]>,
+    coords: Vec<[f64; 2]>,
+    /// The dofs of every cell, `nloc` each.
+    cell_dofs: Vec<usize>,
+    /// Field kinds with their global offsets.
+    fields: Vec<(FieldKind, usize)>,
+}
+
+impl LevelLayout {
+    fn new(cell_q2: Vec<[usize; 9]>, coords: Vec<[f64; 2]>, kinds: &[FieldKind]) -> Self {
+        let n_q2 = coords.len();
+        let nc = cell_q2.len();
+        let mut fields = Vec::new();
+        let mut off = 0;
+        for &k in kinds {
+            fields.push((k, off));
+            off += match k {
+                FieldKind::Q2 => n_q2,
+                FieldKind::P1Disc => 3 * nc,
+            };
+        }
+        let mut cell_dofs = Vec::new();
+        for (c, q) in cell_q2.iter().enumerate() {
+            for &(k, o) in &fields {
+                match k {
+                    FieldKind::Q2 => cell_dofs.extend(q.iter().map(|n| o + n)),
+                    FieldKind::P1Disc => cell_dofs.extend((0..3).map(|j| o + 3 * c + j)),
+                }
+            }
+        }
+        Self {
+            n_dofs: off,
+            cell_q2,
+            coords,
+            cell_dofs,
+            fields,
+        }
+    }
+    fn n_cells(&self) -> usize {
+        self.cell_q2.len()
+    }
+    fn nloc(&self) -> usize {
+        self.cell_dofs.len() / self.n_cells().max(1)
+    }
+}
+
+/// The coarse cells of `fine` (groups of four children, `QuadMesh::refine`'s numbering), the
+/// coarse Q2 nodes as fine nodes; `None` where the structure does not hold.
+fn coarsen(fine: &LevelLayout) -> Option<(Vec<[usize; 9]>, Vec<usize>)> {
+    let nf = fine.n_cells();
+    if nf < 4 || !nf.is_multiple_of(4) {
+        return None;
+    }
+    let f = &fine.cell_q2;
+    let mut uses = vec![0u32; fine.coords.len()];
+    for q in f {
+        for &v in &q[..4] {
+            uses[v] += 1;
+        }
+    }
+    let mut cells = Vec::with_capacity(nf / 4);
+    for c in 0..nf / 4 {
+        let ch = |k: usize| &f[4 * c + k];
+        let z = ch(0)[2];
+        let ok = ch(1)[3] == z
+            && ch(2)[0] == z
+            && ch(3)[1] == z
+            && uses[z] == 4
+            && ch(0)[1] == ch(1)[0]
+            && ch(1)[2] == ch(2)[1]
+            && ch(2)[3] == ch(3)[2]
+            && ch(3)[0] == ch(0)[3];
+        if !ok {
+            return None;
+        }
+        cells.push([
+            ch(0)[0],
+            ch(1)[1],
+            ch(2)[2],
+            ch(3)[3],
+            ch(0)[1],
+            ch(1)[2],
+            ch(2)[3],
+            ch(3)[0],
+            z,
+        ]);
+    }
+    // compact numbering of the coarse nodes
+    let mut map = vec![usize::MAX; fine.coords.len()];
+    let mut to_fine = Vec::new();
+    for q in cells.iter_mut() {
+        for v in q.iter_mut() {
+            if map[*v] == usize::MAX {
+                map[*v] = to_fine.len();
+                to_fine.push(*v);
+            }
+            *v = map[*v];
+        }
+    }
+    Some((cells, to_fine))
+}
+
+/// Reference coordinates in [−1, 1]² of the physical point `x` in the Q2 cell with nodes `g`,
+/// by Newton's method from `guess`.
+fn invert_q2_map(g: &[[f64; 2]; 9], x: [f64; 2], guess: [f64; 2]) -> [f64; 2] {
+    let mut xi = guess;
+    for _ in 0..20 {
+        let phi = q2::values(xi);
+        let dphi = q2::gradients(xi);
+        let (mut f, mut j) = ([-x[0], -x[1]], [[0.0; 2]; 2]);
+        for k in 0..9 {
+            for d in 0..2 {
+                f[d] += phi[k] * g[k][d];
+                j[d][0] += dphi[k][0] * g[k][d];
+                j[d][1] += dphi[k][1] * g[k][d];
+            }
+        }
+        let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+        let ds = (j[1][1] * f[0] - j[0][1] * f[1]) / det;
+        let dt = (-j[1][0] * f[0] + j[0][0] * f[1]) / det;
+        xi = [xi[0] - ds, xi[1] - dt];
+        if ds.abs().max(dt.abs()) < 1e-14 {
+            break;
+        }
+    }
+    xi
+}
+
+/// Lower-left corner of child k in the parent's reference square [−1, 1]².
+const CHILD_ORIGIN: [[f64; 2]; 4] = [[-1.0, -1.0], [0.0, -1.0], [0.0, 0.0], [-1.0, 0.0]];
+
+/// Interpolation of the coarse fields at the fine dofs: P (fine × coarse), and for every
+/// coarse dof the fine dofs whose constraint makes it constrained: for Q2 the co-located
+/// fine dof (Dirichlet data), for P1disc the same dof of any child (a pinned pressure pins
+/// the parent's).
+///
+/// The pinned pressure is where the plain cycles are weak: the fine operator's near-null
+/// vector (the constant pressure but for the pinned cell) is not in the range of P (which
+/// leaves out all four children of the pinned parent), and the stand-alone V(2,2) cycle
+/// contracts by 0.59, 0.85, 0.93 per cycle at levels 3, 4, 5 of the all-Dirichlet Stokes
+/// problem, against 0.06–0.09 with a do-nothing side and no pin (`examples/multigrid.rs
+/// --cycles [--outflow]`). Not passing the pin on (a coarse operator that inherits the fine
+/// gauge) diverges: its near-singular coarse mode amplifies residuals near the pin. FGMRES
+/// removes the one slow mode (7–9 iterations to 1e-8 at levels 3–5); the standard remedy
+/// for the cycles alone, singular operators on the fine levels with the pressure filtered
+/// to zero mean and the pin on the coarsest level only, needs the pinned row's divergence
+/// equation, which the assembled matrix no longer has.
+fn prolongation(fine: &LevelLayout, coarse: &LevelLayout, to_fine: &[usize]) -> (Csr, Csr) {
+    let n_q2f = fine.coords.len();
+    // Q2 node weights
+    let mut node_rows: Vec<Option<Vec<(usize, f64)>>> = vec![None; n_q2f];
+    for (c, gc) in coarse.cell_q2.iter().enumerate() {
+        let g: [[f64; 2]; 9] = std::array::from_fn(|k| coarse.coords[gc[k]]);
+        for (m, o) in CHILD_ORIGIN.iter().enumerate() {
+            for (j, xi) in Q2_NODES.iter().enumerate() {
+                let nf = fine.cell_q2[4 * c + m][j];
+                if node_rows[nf].is_some() {
+                    continue;
+                }
+                let guess = [o[0] + 0.5 * (xi[0] + 1.0), o[1] + 0.5 * (xi[1] + 1.0)];
+                let s = invert_q2_map(&g, fine.coords[nf], guess);
+                let phi = q2::values(s);
+                node_rows[nf] = Some(
+                    (0..9)
+                        .filter(|&k| phi[k].abs() > 1e-13)
+                        .map(|k| (gc[k], phi[k]))
+                        .collect(),
+                );
+            }
+        }
+    }
+    let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); fine.n_dofs];
+    let mut sources: Vec<Vec<(usize, f64)>> = vec![Vec::new(); coarse.n_dofs];
+    for (&(kind, of), &(_, oc)) in fine.fields.iter().zip(&coarse.fields) {
+        match kind {
+            FieldKind::Q2 => {
+                for (nf, r) in node_rows.iter().enumerate() {
+                    let r = r.as_ref().expect("every fine node lies in a coarse cell");
+                    rows[of + nf] = r.iter().map(|&(nc, w)| (oc + nc, w)).collect();
+                }
+                for (nc, &nf) in to_fine.iter().enumerate() {
+                    sources[oc + nc].push((of + nf, 1.0));
+                }
+            }
+            FieldKind::P1Disc => {
+                for (c, gc) in coarse.cell_q2.iter().enumerate() {
+                    let xc = coarse.coords[gc[8]];
+                    for m in 0..4 {
+                        let f = 4 * c + m;
+                        let xf = fine.coords[fine.cell_q2[f][8]];
+                        let (a, b) = (of + 3 * f, oc + 3 * c);
+                        rows[a] = vec![(b, 1.0), (b + 1, xf[0] - xc[0]), (b + 2, xf[1] - xc[1])];
+                        rows[a + 1] = vec![(b + 1, 1.0)];
+                        rows[a + 2] = vec![(b + 2, 1.0)];
+                        for k in 0..3 {
+                            sources[b + k].push((a + k, 1.0));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    (
+        Csr::from_rows(coarse.n_dofs, rows),
+        Csr::from_rows(fine.n_dofs, sources),
+    )
+}
+
+/// The level hierarchy of a dof map, finest first.
+#[derive(Debug, Clone)]
+pub struct Hierarchy {
+    levels: Vec<LevelLayout>,
+    /// `p[l]`: from level l + 1 to level l; `pt[l]` its transpose.
+    p: Vec<Csr>,
+    pt: Vec<Csr>,
+    sources: Vec<Csr>,
+}
+
+impl Hierarchy {
+    /// Coarsens `dofs`' mesh while it has more than `coarsest_cells` cells and the children
+    /// structure of `QuadMesh::refine` holds.
+    pub fn from_dofmap(dofs: &DofMap, coarsest_cells: usize) -> Self {
+        let kinds: Vec<FieldKind> = dofs.fields.iter().map(|f| f.kind).collect();
+        let finest = LevelLayout::new(dofs.cell_q2_nodes.clone(), dofs.q2_coords.clone(), &kinds);
+        debug_assert_eq!(finest.n_dofs, dofs.n_dofs);
+        let mut levels = vec![finest];
+        let (mut p, mut pt, mut sources) = (Vec::new(), Vec::new(), Vec::new());
+        loop {
+            let fine = levels.last().expect("a level");
+            if fine.n_cells() <= coarsest_cells {
+                break;
+            }
+            let Some((cells, to_fine)) = coarsen(fine) else {
+                break;
+            };
+            let coords = to_fine.iter().map(|&v| fine.coords[v]).collect();
+            let coarse = LevelLayout::new(cells, coords, &kinds);
+            let (pl, src) = prolongation(fine, &coarse, &to_fine);
+            pt.push(pl.transpose());
+            p.push(pl);
+            sources.push(src);
+            levels.push(coarse);
+        }
+        Self {
+            levels,
+            p,
+            pt,
+            sources,
+        }
+    }
+
+    /// Number of levels (1: no coarsening possible, the multigrid is the coarse LU).
+    pub fn n_levels(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// Unknowns per level, finest first.
+    pub fn n_dofs(&self) -> Vec<usize> {
+        self.levels.iter().map(|l| l.n_dofs).collect()
+    }
+}
+
+/// One level's operator: the matrix by rows, its constrained rows, the Vanka inverses.
+struct LevelOperator {
+    a: Csr,
+    constrained: Vec<bool>,
+    /// Row-major inverses of the cells' local blocks, nloc² each (empty on the coarsest).
+    local_inv: Vec<f64>,
+}
+
+/// CSC → CSR with values.
+fn to_csr(a: &CscMatrix) -> Csr {
+    let n = a.n();
+    let (cp, ri) = (a.pattern.col_ptr(), a.pattern.row_idx());
+    let mut ptr = vec![0usize; n + 1];
+    for &i in ri {
+        ptr[i + 1] += 1;
+    }
+    for i in 0..n {
+        ptr[i + 1] += ptr[i];
+    }
+    let mut next = ptr.clone();
+    let mut idx = vec![0; ri.len()];
+    let mut val = vec![0.0; ri.len()];
+    for j in 0..n {
+        for k in cp[j]..cp[j + 1] {
+            let i = ri[k];
+            idx[next[i]] = j;
+            val[next[i]] = a.values[k];
+            next[i] += 1;
+        }
+    }
+    Csr {
+        n_cols: n,
+        ptr,
+        idx,
+        val,
+    }
+}
+
+/// Rows that are identity rows (constraints): diagonal 1, every other entry 0.
+fn constrained_rows(a: &Csr) -> Vec<bool> {
+    (0..a.n_rows())
+        .map(|i| {
+            let mut diag = false;
+            for (j, v) in a.row(i) {
+                if j == i {
+                    if v != 1.0 {
+                        return false;
+                    }
+                    diag = true;
+                } else if v != 0.0 {
+                    return false;
+                }
+            }
+            diag
+        })
+        .collect()
+}
+
+/// Pᵀ A P with the prolongation truncated at constrained fine rows and coarse columns;
+/// identity rows and columns for the constrained coarse dofs. The structural pattern (all
+/// products, masked ones as explicit zeros) is `pattern` when given, so that it stays the
+/// same `Arc` across factorisations and the coarse LU keeps its symbolic analysis.
+fn galerkin(
+    a: &CscMatrix,
+    cf: &[bool],
+    p: &Csr,
+    pt: &Csr,
+    cc: &[bool],
+    pattern: Option<&Arc<SparsityPattern>>,
+) -> CscMatrix {
+    let (nf, nc) = (a.n(), p.n_cols);
+    let (acp, ari) = (a.pattern.col_ptr(), a.pattern.row_idx());
+    let mut acc = vec![0.0; nf];
+    let mut mark = vec![usize::MAX; nf];
+    let mut touched = Vec::new();
+    let pattern = match pattern {
+        Some(p) => p.clone(),
+        None => {
+            let mut cmark = vec![usize::MAX; nc];
+            let mut columns = Vec::with_capacity(nc);
+            for j in 0..nc {
+                let mut rows = vec![j];
+                cmark[j] = j;
+                for (i_f, _) in pt.row(j) {
+                    for &r in &ari[acp[i_f]..acp[i_f + 1]] {
+                        if mark[r] != j {
+                            mark[r] = j;
+                            for (jc, _) in p.row(r) {
+                                if cmark[jc] != j {
+                                    cmark[jc] = j;
+                                    rows.push(jc);
+                                }
+                            }
+                        }
+                    }
+                }
+                rows.sort_unstable();
+                columns.push(rows);
+            }
+            mark.iter_mut().for_each(|m| *m = usize::MAX);
+            Arc::new(SparsityPattern::from_columns(nc, columns))
+        }
+    };
+    let mut m = CscMatrix::zeros(pattern.clone());
+    let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
+    let mut slot = vec![0usize; nc];
+    for j in 0..nc {
+        for k in cp[j]..cp[j + 1] {
+            slot[ri[k]] = k;
+        }
+        if cc[j] {
+            m.values[slot[j]] = 1.0;
+            continue;
+        }
+        for (i_f, w) in pt.row(j) {
+            if cf[i_f] {
+                continue;
+            }
+            for k in acp[i_f]..acp[i_f + 1] {
+                let r = ari[k];
+                if cf[r] {
+                    continue;
+                }
+                if mark[r] != j {
+                    mark[r] = j;
+                    acc[r] = 0.0;
+                    touched.push(r);
+                }
+                acc[r] += w * a.values[k];
+            }
+        }
+        for r in touched.drain(..) {
+            let v = acc[r];
+            for (jc, w2) in p.row(r) {
+                if !cc[jc] {
+                    m.values[slot[jc]] += w2 * v;
+                }
+            }
+        }
+    }
+    m
+}
+
+/// The levels' operators and what a cycle needs of them.
+struct Levels {
+    hierarchy: Hierarchy,
+    settings: MultigridSettings,
+    ops: Vec<LevelOperator>,
+}
+
+impl Levels {
+    /// Forward (or backward) multiplicative Vanka sweep on level `l`.
+    fn vanka(&self, l: usize, x: &mut [f64], b: &[f64], backward: bool) {
+        let lay = &self.hierarchy.levels[l];
+        let op = &self.ops[l];
+        let nloc = lay.nloc();
+        let omega = self.settings.damping;
+        let mut r = vec![0.0; nloc];
+        let nc = lay.n_cells();
+        for step in 0..nc {
+            let c = if backward { nc - 1 - step } else { step };
+            let idx = &lay.cell_dofs[c * nloc..(c + 1) * nloc];
+            for (ra, &i) in r.iter_mut().zip(idx) {
+                let mut s = b[i];
+                for (j, v) in op.a.row(i) {
+                    s -= v * x[j];
+                }
+                *ra = s;
+            }
+            let inv = &op.local_inv[c * nloc * nloc..(c + 1) * nloc * nloc];
+            for (a, &i) in idx.iter().enumerate() {
+                let row = &inv[a * nloc..(a + 1) * nloc];
+                let d: f64 = row.iter().zip(&r).map(|(m, v)| m * v).sum();
+                x[i] += omega * d;
+            }
+        }
+    }
+
+    fn residual(&self, l: usize, x: &[f64], b: &[f64], r: &mut [f64]) {
+        let a = &self.ops[l].a;
+        for (i, ri) in r.iter_mut().enumerate() {
+            let mut s = b[i];
+            for (j, v) in a.row(i) {
+                s -= v * x[j];
+            }
+            *ri = s;
+        }
+    }
+
+    /// One cycle on level `l` for A_l x = b, from the x given.
+    fn cycle(
+        &self,
+        coarse_lu: &mut FaerLu,
+        l: usize,
+        x: &mut [f64],
+        b: &[f64],
+    ) -> Result<(), LinearSolverError> {
+        if l + 1 == self.hierarchy.n_levels() {
+            x.copy_from_slice(b);
+            return coarse_lu.solve_in_place(x);
+        }
+        for _ in 0..self.settings.pre_smoothing {
+            self.vanka(l, x, b, false);
+        }
+        let mut r = vec![0.0; x.len()];
+        let (cf, cc) = (&self.ops[l].constrained, &self.ops[l + 1].constrained);
+        let (p, pt) = (&self.hierarchy.p[l], &self.hierarchy.pt[l]);
+        for _ in 0..self.settings.gamma {
+            self.residual(l, x, b, &mut r);
+            let mut bc = vec![0.0; pt.n_rows()];
+            for (j, v) in bc.iter_mut().enumerate() {
+                if !cc[j] {
+                    *v = pt
+                        .row(j)
+                        .filter(|&(i, _)| !cf[i])
+                        .map(|(i, w)| w * r[i])
+                        .sum();
+                }
+            }
+            let mut xc = vec![0.0; bc.len()];
+            self.cycle(coarse_lu, l + 1, &mut xc, &bc)?;
+            for (i, xi) in x.iter_mut().enumerate() {
+                if !cf[i] {
+                    *xi += p
+                        .row(i)
+                        .filter(|&(j, _)| !cc[j])
+                        .map(|(j, w)| w * xc[j])
+                        .sum::<f64>();
+                }
+            }
+        }
+        for _ in 0..self.settings.post_smoothing {
+            self.vanka(l, x, b, true);
+        }
+        Ok(())
+    }
+
+    /// The inverses of the cells' local blocks of a level's matrix.
+    fn local_inverses(lay: &LevelLayout, a: &Csr) -> Result<Vec<f64>, LinearSolverError> {
+        let nloc = lay.nloc();
+        let mut out = vec![0.0; lay.n_cells() * nloc * nloc];
+        let mut loc = vec![usize::MAX; a.n_rows()];
+        for c in 0..lay.n_cells() {
+            let idx = &lay.cell_dofs[c * nloc..(c + 1) * nloc];
+            for (k, &i) in idx.iter().enumerate() {
+                loc[i] = k;
+            }
+            let mut block = nalgebra::DMatrix::<f64>::zeros(nloc, nloc);
+            for (ra, &i) in idx.iter().enumerate() {
+                for (j, v) in a.row(i) {
+                    if loc[j] != usize::MAX {
+                        block[(ra, loc[j])] = v;
+                    }
+                }
+            }
+            for &i in idx {
+                loc[i] = usize::MAX;
+            }
+            let inv = block
+                .try_inverse()
+                .ok_or_else(|| LinearSolverError::Singular {
+                    solver: NAME,
+                    detail: format!("the Vanka block of cell {c} is singular"),
+                })?;
+            let dst = &mut out[c * nloc * nloc..(c + 1) * nloc * nloc];
+            for ra in 0..nloc {
+                for cb in 0..nloc {
+                    dst[ra * nloc + cb] = inv[(ra, cb)];
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Geometric multigrid as a linear solver (see the module documentation).
+pub struct Multigrid {
+    levels: Levels,
+    /// The fine matrix, for FGMRES' products.
+    fine: Option<CscMatrix>,
+    coarse_patterns: Vec<Arc<SparsityPattern>>,
+    coarse_lu: FaerLu,
+    timings: SolverTimings,
+    /// Iterations (cycles or FGMRES iterations) of the last solve.
+    pub last_iterations: usize,
+    /// Relative residual after each cycle of the last stand-alone solve.
+    pub last_history: Vec<f64>,
+}
+
+impl Multigrid {
+    pub fn new(dofs: &DofMap, settings: MultigridSettings) -> Self {
+        Self {
+            levels: Levels {
+                hierarchy: Hierarchy::from_dofmap(dofs, settings.coarsest_cells),
+                settings,
+                ops: Vec::new(),
+            },
+            fine: None,
+            coarse_patterns: Vec::new(),
+            coarse_lu: FaerLu::new(),
+            timings: SolverTimings::default(),
+            last_iterations: 0,
+            last_history: Vec::new(),
+        }
+    }
+
+    pub fn hierarchy(&self) -> &Hierarchy {
+        &self.levels.hierarchy
+    }
+
+    pub fn settings(&self) -> &MultigridSettings {
+        &self.levels.settings
+    }
+
+    /// Changes the cycle, smoothing, damping or tolerance between solves; the coarsest level
+    /// stays the one the hierarchy was built with. The damping takes effect at once, the
+    /// rest too (nothing of the factorisation depends on them).
+    pub fn set_settings(&mut self, settings: MultigridSettings) {
+        self.levels.settings = MultigridSettings {
+            coarsest_cells: self.levels.settings.coarsest_cells,
+            ..settings
+        };
+    }
+}
+
+impl LinearSolver for Multigrid {
+    fn name(&self) -> &'static str {
+        NAME
+    }
+
+    fn factor(&mut self, a: &CscMatrix) -> Result<(), LinearSolverError> {
+        let t = Instant::now();
+        let h = &self.levels.hierarchy;
+        let nl = h.n_levels();
+        if a.n() != h.levels[0].n_dofs {
+            return Err(LinearSolverError::Backend {
+                solver: NAME,
+                detail: format!(
+                    "matrix of {} unknowns for a hierarchy of {}",
+                    a.n(),
+                    h.levels[0].n_dofs
+                ),
+            });
+        }
+        let fine = to_csr(a);
+        let constrained = constrained_rows(&fine);
+        let mut ops = vec![LevelOperator {
+            a: fine,
+            constrained,
+            local_inv: Vec::new(),
+        }];
+        let mut coarse_csc: Option<CscMatrix> = None;
+        for l in 0..nl - 1 {
+            let src = &h.sources[l];
+            let cf = &ops[l].constrained;
+            let cc: Vec<bool> = (0..src.n_rows())
+                .map(|j| src.row(j).any(|(i, _)| cf[i]))
+                .collect();
+            let m = galerkin(
+                coarse_csc.as_ref().unwrap_or(a),
+                cf,
+                &h.p[l],
+                &h.pt[l],
+                &cc,
+                self.coarse_patterns.get(l),
+            );
+            if self.coarse_patterns.len() == l {
+                self.coarse_patterns.push(m.pattern.clone());
+            }
+            ops.push(LevelOperator {
+                a: to_csr(&m),
+                constrained: cc,
+                local_inv: Vec::new(),
+            });
+            coarse_csc = Some(m);
+        }
+        for (l, op) in ops.iter_mut().enumerate().take(nl - 1) {
+            op.local_inv = Levels::local_inverses(&h.levels[l], &op.a)?;
+        }
+        self.coarse_lu.factor(coarse_csc.as_ref().unwrap_or(a))?;
+        self.levels.ops = ops;
+        self.fine = Some(a.clone());
+        self.timings = SolverTimings {
+            symbolic_s: 0.0,
+            numeric_s: t.elapsed().as_secs_f64(),
+            solve_s: 0.0,
+        };
+        Ok(())
+    }
+
+    fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<(), LinearSolverError> {
+        let Some(fine) = self.fine.as_ref() else {
+            return Err(LinearSolverError::NotFactored { solver: NAME });
+        };
+        let t = Instant::now();
+        let b = rhs.to_vec();
+        let bnorm = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let mut x = vec![0.0; b.len()];
+        self.last_history.clear();
+        let settings = self.levels.settings;
+        let tol = settings.rel_tol * bnorm;
+        let levels = &self.levels;
+        let lu = &mut self.coarse_lu;
+        let history = &mut self.last_history;
+        let outcome: Result<usize, usize> = if bnorm == 0.0 {
+            Ok(0)
+        } else {
+            match settings.mode {
+                MgMode::Cycles => {
+                    let mut r = vec![0.0; b.len()];
+                    let mut k = 0;
+                    loop {
+                        if k == settings.max_iterations {
+                            break Err(k);
+                        }
+                        levels.cycle(lu, 0, &mut x, &b)?;
+                        k += 1;
+                        levels.residual(0, &x, &b, &mut r);
+                        let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+                        history.push(rn / bnorm);
+                        if !rn.is_finite() {
+                            break Err(k);
+                        }
+                        if rn <= tol {
+                            break Ok(k);
+                        }
+                    }
+                }
+                MgMode::Fgmres => {
+                    let out = fgmres(
+                        &|v, y| fine.mul_vec(v, y),
+                        &mut |v: &mut [f64]| {
+                            let bv = v.to_vec();
+                            v.iter_mut().for_each(|e| *e = 0.0);
+                            levels.cycle(lu, 0, v, &bv)
+                        },
+                        &b,
+                        &mut x,
+                        &GmresSettings {
+                            restart: 30,
+                            max_iterations: settings.max_iterations,
+                            tol,
+                        },
+                    )?;
+                    if out.converged {
+                        Ok(out.iterations)
+                    } else {
+                        Err(out.iterations)
+                    }
+                }
+            }
+        };
+        self.timings.solve_s = t.elapsed().as_secs_f64();
+        match outcome {
+            Ok(k) => {
+                self.last_iterations = k;
+                rhs.copy_from_slice(&x);
+                Ok(())
+            }
+            Err(k) => {
+                self.last_iterations = k;
+                Err(LinearSolverError::Backend {
+                    solver: NAME,
+                    detail: format!(
+                        "no convergence to a relative residual of {:e} in {k} iterations",
+                        settings.rel_tol
+                    ),
+                })
+            }
+        }
+    }
+
+    fn timings(&self) -> SolverTimings {
+        self.timings
+    }
+
+    fn iterations(&self) -> usize {
+        self.last_iterations
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fem::dofmap::{Field, FieldSet};
+    use crate::fem::mesh::QuadMesh;
+    use crate::flow::boundary::{dirichlet_everywhere, SpaceTimeVector, VelocityBc};
+    use crate::flow::navier_stokes::ViscousForm;
+    use crate::flow::steady::SteadyFlow;
+    use crate::newton::NewtonSettings;
+
+    /// P maps the coarse interpolant of a function of the coarse space to its fine
+    /// interpolant: x²y² + xy is in Q2 on axis-parallel rectangles, a + bx + cy in P1disc.
+    #[test]
+    fn prolongation_interpolates_q2_and_p1disc_functions_exactly() {
+        let mesh = QuadMesh::rectangle([0.0, 2.0], [-1.0, 0.5], 2, 3).refined(3);
+        let dofs = DofMap::new(&mesh, &FieldSet::flow());
+        let h = Hierarchy::from_dofmap(&dofs, 6);
+        // 6·64 cells → 6·16 → 6·4 → 6 cells
+        assert_eq!(h.n_levels(), 4);
+        let q = |p: [f64; 2]| p[0] * p[0] * p[1] * p[1] + p[0] * p[1];
+        let lin = [0.3, -1.2, 0.7];
+        let values = |lay: &LevelLayout| {
+            let mut v = vec![0.0; lay.n_dofs];
+            for &(kind, off) in &lay.fields {
+                match kind {
+                    FieldKind::Q2 => {
+                        for (k, p) in lay.coords.iter().enumerate() {
+                            v[off + k] = q(*p);
+                        }
+                    }
+                    FieldKind::P1Disc => {
+                        for (c, g) in lay.cell_q2.iter().enumerate() {
+                            let xc = lay.coords[g[8]];
+                            v[off + 3 * c] = lin[0] + lin[1] * xc[0] + lin[2] * xc[1];
+                            v[off + 3 * c + 1] = lin[1];
+                            v[off + 3 * c + 2] = lin[2];
+                        }
+                    }
+                }
+            }
+            v
+        };
+        for l in 0..h.n_levels() - 1 {
+            let (fine, coarse) = (values(&h.levels[l]), values(&h.levels[l + 1]));
+            let p = &h.p[l];
+            for (i, want) in fine.iter().enumerate() {
+                let got: f64 = p.row(i).map(|(j, w)| w * coarse[j]).sum();
+                assert!(
+                    (got - want).abs() < 1e-12,
+                    "level {l}, dof {i}: {got} vs {want}"
+                );
+            }
+        }
+    }
+
+    /// The steady flow Jacobian (Stokes, or Navier–Stokes ν = 0.02 at a swirling state) on
+    /// the distorted unit square, Dirichlet everywhere (pinned pressure) or with a
+    /// do-nothing right side; the right-hand side −R.
+    fn system(level: usize, ns: bool, outflow: bool) -> (DofMap, CscMatrix, Vec<f64>) {
+        let mesh = QuadMesh::distorted_unit_square(level);
+        let g = |p: [f64; 2], _t: f64| [p[1] * (1.0 - p[1]) * p[0], 0.3 * p[0] * p[0]];
+        let f = |p: [f64; 2]| [p[0].sin() * p[1], p[1].cos()];
+        let boundary = mesh
+            .boundary_parts
+            .iter()
+            .map(|p| {
+                let bc = if outflow && p.name == "right" {
+                    VelocityBc::DoNothing
+                } else {
+                    VelocityBc::Dirichlet(&g as &SpaceTimeVector)
+                };
+                (p.name.as_str(), bc)
+            })
+            .collect();
+        let problem = SteadyFlow {
+            nu: if ns { 0.02 } else { 1.0 },
+            convection: ns,
+            viscous: ViscousForm::Gradient,
+            forcing: Some(&f),
+            boundary: if outflow {
+                boundary
+            } else {
+                dirichlet_everywhere(&mesh, &g)
+            },
+            time: 0.0,
+            quadrature: 3,
+            newton: NewtonSettings::default(),
+        };
+        let (disc, mut x) = problem.discretise(&mesh).unwrap();
+        let asm = &disc.assembler;
+        let dofs = disc.dofs().clone();
+        if ns {
+            let (u1, u2) = (dofs.offset(Field::U1), dofs.offset(Field::U2));
+            for (k, p) in dofs.q2_coords.iter().enumerate() {
+                if !asm.is_constrained(u1 + k) {
+                    x[u1 + k] = p[1] - 0.5;
+                    x[u2 + k] = 0.5 - p[0];
+                }
+            }
+        }
+        let mut jac = asm.new_matrix();
+        let mut r = vec![0.0; asm.n_dofs()];
+        asm.residual_and_jacobian(&problem.kernel(), &x, &mut r, &mut jac);
+        (dofs, jac, r.iter().map(|v| -v).collect())
+    }
+
+    fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+        let d: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum();
+        let n: f64 = b.iter().map(|y| y * y).sum();
+        (d / n).sqrt()
+    }
+
+    /// FGMRES with a V(2,2)-cycle reaches the LU solution, with few iterations, on the
+    /// pinned Stokes and Navier–Stokes Jacobians; the `mg` name builds it.
+    #[test]
+    fn fgmres_with_a_v_cycle_gives_the_direct_solution() {
+        for ns in [false, true] {
+            let (dofs, jac, b) = system(4, ns, false);
+            let mut lu = crate::discretisation::linear_solver("faer", &dofs).unwrap();
+            lu.factor(&jac).unwrap();
+            let mut direct = b.clone();
+            lu.solve_in_place(&mut direct).unwrap();
+            let mut mg = crate::discretisation::linear_solver("mg", &dofs).unwrap();
+            // twice: the second factorisation reuses the coarse patterns
+            for _ in 0..2 {
+                mg.factor(&jac).unwrap();
+                let mut x = b.clone();
+                mg.solve_in_place(&mut x).unwrap();
+                let d = rel_diff(&x, &direct);
+                assert!(d < 1e-8, "ns = {ns}: |x − x_LU|/|x_LU| = {d:e}");
+                let it = mg.iterations();
+                assert!((1..=15).contains(&it), "ns = {ns}: {it} iterations");
+            }
+        }
+    }
+
+    /// Without a pinned pressure the V(2,2)-cycle alone contracts fast and level-independently
+    /// (measured 0.06–0.09 per cycle at levels 3–5).
+    #[test]
+    fn v_cycles_alone_contract_without_a_pinned_pressure() {
+        for level in [3, 4] {
+            let (dofs, jac, b) = system(level, false, true);
+            let mut mg = Multigrid::new(
+                &dofs,
+                MultigridSettings {
+                    mode: MgMode::Cycles,
+                    rel_tol: 1e-8,
+                    ..MultigridSettings::default()
+                },
+            );
+            mg.factor(&jac).unwrap();
+            let mut x = b.clone();
+            mg.solve_in_place(&mut x).unwrap();
+            let h = &mg.last_history;
+            let factor = h.last().unwrap().powf(1.0 / h.len() as f64);
+            assert!(
+                factor < 0.25,
+                "level {level}: factor {factor}, history {h:?}"
+            );
+        }
+    }
+}

@@ -1,0 +1,365 @@
+//! The θ-stepper every time-dependent problem shares (thesis §2.7–2.8).
+//!
+//! A macro step of size k is the sequence of θ sub-steps (kᵢ, θᵢ) of the scheme
+//! ([`TimeScheme::substeps`]; Rannacher's start-up after a jump of the data,
+//! [`TimeScheme::substeps_after_discontinuity`]). Each sub-step is a nonlinear saddle-point
+//! problem solved monolithically by Newton: the problem sets its data at tⁿ⁺¹ (Dirichlet
+//! values, constraints that follow the flow), gives the cell kernel of the sub-step, and may
+//! act after it (advance a passive level set, reinitialise). What differs between the flow,
+//! the fluid–elastic model and pure transport is only that: the [`ThetaProblem`] hooks.
+//! Everything else — the sub-step loop, the kept factorisation across steps, the statistics,
+//! saving and restoring a state for a retried step — is here, once.
+
+use crate::discretisation::Discretisation;
+use crate::fem::assembly::{Assembler, CellKernel};
+use crate::linsolve::LinearSolver;
+use crate::newton::{
+    self, JacobianCache, JacobianUpdate, NewtonError, NewtonReport, NewtonSettings, NonlinearSystem,
+};
+use crate::sparse::CscMatrix;
+use crate::time::scheme::TimeScheme;
+use serde::{Deserialize, Serialize};
+
+/// Why a time step failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StepError {
+    #[error(transparent)]
+    Newton(#[from] NewtonError),
+    /// A failure of the model's own part of the step (e.g. the level-set transport).
+    #[error("{0}")]
+    Model(Box<dyn std::error::Error + Send + Sync>),
+}
+
+impl StepError {
+    /// Whether a smaller step may succeed: Newton did not converge or blew up. A failed
+    /// linear solve (a singular matrix) is structural, and so are the model's own failures.
+    pub fn is_retryable(&self) -> bool {
+        matches!(self, StepError::Newton(n) if !matches!(n, NewtonError::Linear { .. }))
+    }
+}
+
+/// What the steps of a run cost, summed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct SolveStats {
+    pub newton_iterations: usize,
+    /// Jacobians assembled and factored.
+    pub factorisations: usize,
+    /// Krylov iterations of the linear solves (0 for plain direct solves).
+    pub linear_iterations: usize,
+    pub assemble_s: f64,
+    pub factor_s: f64,
+    pub solve_s: f64,
+}
+
+impl SolveStats {
+    pub fn add(&mut self, rep: &NewtonReport) {
+        self.newton_iterations += rep.iterations;
+        self.factorisations += rep.factorisations;
+        self.linear_iterations += rep.linear_iterations;
+        self.assemble_s += rep.assemble_s;
+        self.factor_s += rep.factor_s;
+        self.solve_s += rep.solve_s;
+    }
+}
+
+/// The last sub-step taken: its size, θ, the time it started from and the state before it,
+/// so that quantities defined by the step's own residual (forces) can be evaluated after it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LastSubstep {
+    pub k: f64,
+    pub theta: f64,
+    pub t_old: f64,
+    pub x_old: Vec<f64>,
+}
+
+/// The state of a time-dependent problem: its discretisation, unknowns and time, and what
+/// the steps so far cost.
+pub struct TimeState {
+    pub disc: Discretisation,
+    /// The unknowns of the Newton system.
+    pub x: Vec<f64>,
+    pub t: f64,
+    /// Macro steps taken.
+    pub steps: usize,
+    pub stats: SolveStats,
+    /// Whether the solver passed to the steps holds a usable factorisation (Newton with
+    /// Jacobian reuse keeps it across steps); always pass the same solver for one state.
+    pub jacobian: JacobianCache,
+    /// (kᵢ, θᵢ) of the operator the kept factorisation belongs to.
+    operator: Option<(f64, f64)>,
+    /// Start Newton from the linear extrapolation xⁿ + (k/kₚ)(xⁿ − xⁿ⁻¹) of the last two
+    /// states instead of xⁿ (one-sub-step schemes only): its error is O(k²) instead of
+    /// O(k), which saves Newton iterations, most with a reused Jacobian. Off by default.
+    pub extrapolate: bool,
+    /// xⁿ⁻¹ and the step size that led from it to xⁿ, for the extrapolation.
+    previous: Option<(Vec<f64>, f64)>,
+    pub last_substep: Option<LastSubstep>,
+}
+
+impl TimeState {
+    pub fn new(disc: Discretisation, x: Vec<f64>, t: f64) -> Self {
+        assert_eq!(x.len(), disc.n_dofs(), "one value per unknown");
+        Self {
+            disc,
+            x,
+            t,
+            steps: 0,
+            stats: SolveStats::default(),
+            jacobian: JacobianCache::new(),
+            operator: None,
+            extrapolate: false,
+            previous: None,
+            last_substep: None,
+        }
+    }
+
+    pub fn dofs(&self) -> &crate::fem::dofmap::DofMap {
+        self.disc.dofs()
+    }
+
+    pub fn assembler(&self) -> &Assembler {
+        &self.disc.assembler
+    }
+
+    /// What [`Restorable::restore`] needs of this part of a state.
+    pub fn save(&self) -> SavedTimeState {
+        SavedTimeState {
+            x: self.x.clone(),
+            t: self.t,
+            steps: self.steps,
+            stats: self.stats,
+            previous: self.previous.clone(),
+            last_substep: self.last_substep.clone(),
+        }
+    }
+
+    /// The operator (kᵢ, θᵢ) of the factorisation the solver keeps for the next step, if it
+    /// keeps one: what a checkpoint needs, with the matrix, to continue with the same Newton
+    /// iterates ([`TimeState::resume_factorisation`]).
+    pub fn kept_operator(&self) -> Option<(f64, f64)> {
+        self.operator.filter(|_| self.jacobian.is_valid())
+    }
+
+    /// A restarted run's kept factorisation: the solver passed to the steps has just
+    /// factored the Jacobian of the operator (kᵢ, θᵢ) that [`TimeState::kept_operator`]
+    /// named when the checkpoint was written.
+    pub fn resume_factorisation(&mut self, operator: (f64, f64)) {
+        self.operator = Some(operator);
+        self.jacobian.set_factored();
+    }
+
+    pub fn restore(&mut self, s: &SavedTimeState) {
+        self.x.copy_from_slice(&s.x);
+        self.t = s.t;
+        self.steps = s.steps;
+        self.stats = s.stats;
+        self.previous = s.previous.clone();
+        self.last_substep = s.last_substep.clone();
+    }
+}
+
+/// A copy of a [`TimeState`]'s unknowns, time and counters; serialisable, so that a run can
+/// be continued from it (a checkpoint).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SavedTimeState {
+    x: Vec<f64>,
+    t: f64,
+    steps: usize,
+    stats: SolveStats,
+    previous: Option<(Vec<f64>, f64)>,
+    last_substep: Option<LastSubstep>,
+}
+
+impl SavedTimeState {
+    /// The number of unknowns (what a restored state must have).
+    pub fn n_dofs(&self) -> usize {
+        self.x.len()
+    }
+    pub fn t(&self) -> f64 {
+        self.t
+    }
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+}
+
+/// A problem's state that a retried step can go back to.
+pub trait Restorable {
+    type Saved;
+    fn save(&self) -> Self::Saved;
+    fn restore(&mut self, saved: &Self::Saved);
+    /// The shared part of the state.
+    fn time_state(&self) -> &TimeState;
+    fn time_state_mut(&mut self) -> &mut TimeState;
+}
+
+impl Restorable for TimeState {
+    type Saved = SavedTimeState;
+    fn save(&self) -> SavedTimeState {
+        TimeState::save(self)
+    }
+    fn restore(&mut self, saved: &SavedTimeState) {
+        TimeState::restore(self, saved)
+    }
+    fn time_state(&self) -> &TimeState {
+        self
+    }
+    fn time_state_mut(&mut self) -> &mut TimeState {
+        self
+    }
+}
+
+/// The physics of a θ-step problem: what the shared stepper ([`step`]) asks of it.
+pub trait ThetaProblem {
+    type State: Restorable;
+
+    fn scheme(&self) -> TimeScheme;
+    /// Times at which the data jump (Rannacher's start-up there, see [`step`]).
+    fn discontinuities(&self) -> &[f64] {
+        &[]
+    }
+    fn newton(&self) -> &NewtonSettings;
+    /// Whether the sub-step from the state may start Newton from the extrapolation of the
+    /// last two states (only where the unknowns are all part of the Newton system).
+    fn may_extrapolate(&self) -> bool {
+        false
+    }
+    /// Sets the data of the sub-step ending at `t_new` in the state: Dirichlet values,
+    /// constraints that follow the flow. Called before the Newton solve, with `x` still the
+    /// state at the start of the sub-step.
+    fn prepare(&self, state: &mut Self::State, t_new: f64);
+    /// Calls `run` with the cell kernel of the sub-step of size `k` and weight `theta` from
+    /// `t_old` to `t_new` (a callback, so that the kernel may borrow data built for it).
+    fn with_kernel<R>(
+        &self,
+        k: f64,
+        theta: f64,
+        t_old: f64,
+        t_new: f64,
+        run: &mut dyn FnMut(&dyn CellKernel) -> R,
+    ) -> R;
+    /// What follows the Newton solve of a sub-step (e.g. transport of a passive level set
+    /// with the sub-step's velocity, reinitialisation); `old` is the state before it.
+    fn after_substep(
+        &self,
+        _state: &mut Self::State,
+        _old: &[f64],
+        _k: f64,
+        _theta: f64,
+    ) -> Result<(), StepError> {
+        Ok(())
+    }
+}
+
+/// Advances `state` by one macro step of size `k` (all sub-steps of the scheme), with the
+/// same `solver` for every step of one state (its factorisation is kept while the operator
+/// (kᵢ, θᵢ) and the constrained rows stay those it was made for, thesis §2.8: the Jacobian
+/// is renewed when the convergence asks for it). A step that starts at one of the problem's
+/// discontinuities takes [`TimeScheme::substeps_after_discontinuity`].
+pub fn step<P: ThetaProblem>(
+    problem: &P,
+    state: &mut P::State,
+    k: f64,
+    solver: &mut dyn LinearSolver,
+) -> Result<Vec<NewtonReport>, StepError> {
+    let t0 = state.time_state().t;
+    let at_jump = problem
+        .discontinuities()
+        .iter()
+        .any(|&t| (t0 - t).abs() <= 1e-9 * k.max(t.abs()));
+    let scheme = problem.scheme();
+    let substeps = if at_jump {
+        scheme.substeps_after_discontinuity(k)
+    } else {
+        scheme.substeps(k)
+    };
+    let single = substeps.len() == 1;
+    let mut reports = Vec::with_capacity(substeps.len());
+    for (ki, theta) in substeps {
+        let (t_old, t_new) = {
+            let ts = state.time_state();
+            (ts.t, ts.t + ki)
+        };
+        let old = state.time_state().x.clone();
+        {
+            let ts = state.time_state_mut();
+            if ts.extrapolate && single && problem.may_extrapolate() {
+                if let Some((prev, k_prev)) = &ts.previous {
+                    let s = ki / k_prev;
+                    for (x, p) in ts.x.iter_mut().zip(prev) {
+                        *x += s * (*x - p);
+                    }
+                }
+            }
+        }
+        problem.prepare(state, t_new);
+        let ts = state.time_state_mut();
+        // With Krylov acceleration the factorisation is kept across operators: FGMRES solves
+        // with the current Jacobian and needs the old LU only as a preconditioner, so a new
+        // step size (adaptive Δt) or θ (the Fractional-Step-θ sub-steps) costs a few Krylov
+        // iterations instead of a factorisation.
+        let krylov = matches!(problem.newton().jacobian, JacobianUpdate::Krylov(_));
+        if krylov {
+            ts.jacobian.set_foreign(ts.operator != Some((ki, theta)));
+        } else if ts.operator != Some((ki, theta)) {
+            ts.jacobian.invalidate();
+            ts.operator = Some((ki, theta));
+        }
+        let rep = problem.with_kernel(ki, theta, t_old, t_new, &mut |kernel| {
+            let mut system = StepSystem {
+                asm: &ts.disc.assembler,
+                kernel,
+                old: &old,
+            };
+            newton::solve_with_cache(
+                &mut system,
+                &mut ts.x,
+                solver,
+                problem.newton(),
+                &mut ts.jacobian,
+            )
+        })?;
+        if krylov && rep.factorisations > 0 {
+            ts.operator = Some((ki, theta));
+        }
+        ts.disc.normalise_pressure(&mut ts.x);
+        ts.stats.add(&rep);
+        ts.previous = (ts.extrapolate && single).then(|| (old.clone(), ki));
+        problem.after_substep(state, &old, ki, theta)?;
+        let ts = state.time_state_mut();
+        ts.t = t_new;
+        ts.last_substep = Some(LastSubstep {
+            k: ki,
+            theta,
+            t_old,
+            x_old: old,
+        });
+        reports.push(rep);
+    }
+    state.time_state_mut().steps += 1;
+    Ok(reports)
+}
+
+/// One θ sub-step as a nonlinear system: the kernel reads the state before the step from
+/// `old`.
+struct StepSystem<'a> {
+    asm: &'a Assembler,
+    kernel: &'a dyn CellKernel,
+    old: &'a [f64],
+}
+
+impl NonlinearSystem for StepSystem<'_> {
+    fn n(&self) -> usize {
+        self.asm.n_dofs()
+    }
+    fn residual(&mut self, x: &[f64], r: &mut [f64]) {
+        self.asm.residual_with_old(self.kernel, x, self.old, r);
+    }
+    fn residual_and_jacobian(&mut self, x: &[f64], r: &mut [f64], jac: &mut CscMatrix) {
+        self.asm
+            .residual_and_jacobian_with_old(self.kernel, x, self.old, r, jac);
+    }
+    fn new_matrix(&self) -> CscMatrix {
+        self.asm.new_matrix()
+    }
+}

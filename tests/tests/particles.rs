@@ -1,0 +1,73 @@
+//! Several solids per scene (`type = "solids"`), the two-particle scenes of thesis §4.2
+//! (couette-race, two-balls-shear and its periodic variant) and G = 0 as a control run.
+
+use eulerfsi_harness::scene::resolve;
+use eulerfsi_harness::scene::run::{run, RunOptions};
+
+/// G = 0 is a valid shear modulus (the control run of a sweep: no elastic stress); a
+/// negative one is a one-line error; a body force is for the flow models only.
+#[test]
+fn zero_shear_modulus_is_allowed_and_a_negative_one_is_not() {
+    let s = resolve("cylinder-shear", &["physics.shear-modulus=0".into()]).unwrap();
+    assert_eq!(s.elastic.unwrap().shear_modulus, 0.0);
+    let e = resolve("cylinder-shear", &["physics.shear-modulus=-1".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("cylinder-shear.toml (built in): physics.shear-modulus: must be ≥ 0"),
+        "{e}"
+    );
+    let e = resolve(
+        "cylinder-shear",
+        &["body-force={ f = [\"1\", \"0\"] }".into()],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("body-force: only the flow models"), "{e}");
+}
+
+/// Both two-balls-shear variants run a few steps at level 2 with a group of columns per
+/// disk: the two disks are found (two curves), each near its start, and the periodic
+/// variant has fewer unknowns (one side's nodes are the other's).
+#[test]
+fn the_two_balls_scenes_report_each_disk() {
+    let mut ndofs = Vec::new();
+    for name in ["two-balls-shear", "two-balls-shear-periodic"] {
+        let scene = resolve(
+            name,
+            &[
+                "level=2".into(),
+                "time.t-end=0.3".into(),
+                "time.rannacher-at=[0]".into(),
+                "output.vtk=false".into(),
+            ],
+        )
+        .unwrap();
+        let out =
+            std::env::temp_dir().join(format!("eulerfsi-particles-{}-{name}", std::process::id()));
+        let summary = run(
+            &scene,
+            &RunOptions {
+                out: out.clone(),
+                progress: false,
+                verbose: false,
+            },
+        )
+        .unwrap();
+        assert!(summary.failure.is_none(), "{name}: {:?}", summary.failure);
+        let last: std::collections::HashMap<String, f64> = summary.last.into_iter().collect();
+        assert_eq!(last["curves"], 2.0, "{name}");
+        for (i, start) in [(1, [-0.75, 0.2]), (2, [0.75, -0.2])] {
+            let (cx, cy) = (last[&format!("cx_{i}")], last[&format!("cy_{i}")]);
+            assert!(
+                (cx - start[0]).hypot(cy - start[1]) < 0.1,
+                "{name}: disk {i} at ({cx}, {cy})"
+            );
+            assert!(last[&format!("area_{i}")] > 0.0);
+        }
+        assert!(last["min_gap"] > 0.5, "{name}: {}", last["min_gap"]);
+        ndofs.push(summary.ndof);
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    assert!(ndofs[1] < ndofs[0], "{ndofs:?}");
+}
