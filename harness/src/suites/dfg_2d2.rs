@@ -240,6 +240,11 @@ pub struct ShedValues {
     pub series: Vec<(f64, f64, f64)>,
 }
 
+/// The progress units of one time step at `level` (its cost grows as 4^level).
+fn step_units(level: usize) -> u64 {
+    1u64 << (2 * level)
+}
+
 pub fn solve_level(cfg: &ShedConfig) -> Result<ShedValues, HarnessError> {
     solve_level_with(cfg, &Progress::hidden())
 }
@@ -346,6 +351,7 @@ pub fn solve_level_with(cfg: &ShedConfig, progress: &Progress) -> Result<ShedVal
         force_s += t.elapsed().as_secs_f64();
         let [cd, cl] = force_coefficients(f, 1.0, U_MEAN, DIAMETER);
         series.push((t_mid, cd, cl));
+        progress.inc(step_units(cfg.level));
         progress.set_message(format!(
             "level {}, Δt = {}: t = {:.3}, {} periods",
             cfg.level,
@@ -458,8 +464,11 @@ pub fn run(
             "dfg-2d2: the time steps must be positive, got {dts:?}"
         )));
     }
-    // a run costs about 4^level / Δt
-    let units = |level: usize, dt: f64| ((1u64 << (2 * level)) as f64 / dt).round() as u64;
+    // a step costs about 4^level, a run at most ⌈t_max/Δt⌉ steps: the bar advances per step
+    // (its ETA an upper bound, since a run stops once its period has settled)
+    let units = |level: usize, dt: f64| {
+        step_units(level) * (ShedConfig::new(level, dt).t_max / dt).ceil() as u64
+    };
     let total: u64 = levels
         .iter()
         .flat_map(|l| dts.iter().map(move |dt| units(l, *dt)))
@@ -522,7 +531,8 @@ pub fn run(
         }
         finest_series = Some((level, v.series));
         result.push_row(&row);
-        pb.inc(units(level, dt));
+        // the steps not taken: the run stopped early on a settled period
+        pb.inc(units(level, dt).saturating_sub(step_units(level) * v.steps as u64));
     }
     pb.finish_and_clear();
     if let Some(last) = result.rows.last() {
