@@ -372,6 +372,15 @@ fn mutated_scene_files_are_refused_with_the_key_named() {
             vec!["--set", "=3"],
             "--set",
         ),
+        (
+            "reinitialisation on a model without a level set",
+            GOOD.replace(
+                "[[diagnostics]]",
+                "[level-set]\nreinitialisation = \"fast-marching\"\n[[diagnostics]]",
+            ),
+            vec![],
+            "level-set",
+        ),
     ];
     let elastic: Vec<(&str, Vec<&str>, &str)> = vec![
         (
@@ -393,6 +402,53 @@ fn mutated_scene_files_are_refused_with_the_key_named() {
             "solid[1]",
         ),
         ("elastic level 12", vec!["--level", "12"], "level"),
+        (
+            "unknown reinitialisation",
+            vec!["--set", "level-set.reinitialisation=\"fast-sweeping-x\""],
+            "level-set.reinitialisation",
+        ),
+        (
+            "reinitialise every 0 steps",
+            vec![
+                "--set",
+                "level-set.reinitialisation=\"fast-brute-force\"",
+                "--set",
+                "level-set.every=0",
+            ],
+            "level-set.every",
+        ),
+        (
+            "|∇φ| band not around 1",
+            vec![
+                "--set",
+                "level-set.reinitialisation=\"fast-marching\"",
+                "--set",
+                "level-set.gradient-band=[1.5, 2.0]",
+            ],
+            "level-set.gradient-band",
+        ),
+        (
+            "both triggers",
+            vec![
+                "--set",
+                "level-set.reinitialisation=\"brute-force\"",
+                "--set",
+                "level-set.every=2",
+                "--set",
+                "level-set.gradient-band=[0.5, 2.0]",
+            ],
+            "level-set.gradient-band",
+        ),
+        (
+            "a trigger without a post-step method",
+            vec!["--set", "level-set.every=3"],
+            "level-set.every",
+        ),
+        (
+            "unknown area correction",
+            vec!["--set", "level-set.area-correction=\"per-disk\""],
+            "level-set.area-correction",
+        ),
     ];
     for (i, (what, text, extra, key)) in cases.iter().enumerate() {
         let file = format!("case{i}.toml");

@@ -192,6 +192,28 @@ pub fn error_vs_time_svg(result: &SuiteResult) -> Option<String> {
     .ok()
 }
 
+/// A log–log chart of named series of (cost, error) points, each with its own colour and
+/// marker (accuracy against cost of methods that are not a convergence family, e.g. the
+/// reinitialisations). Non-positive or non-finite points are skipped.
+pub fn cost_chart_svg(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+) -> Option<String> {
+    let lines: Vec<Line> = series
+        .iter()
+        .enumerate()
+        .map(|(i, (label, points))| Line {
+            label: label.clone(),
+            color: PALETTE[i % PALETTE.len()],
+            marker: Some(MARKERS[i % MARKERS.len()]),
+            points: points.iter().copied().filter(drawable).collect(),
+        })
+        .collect();
+    render(title, x_label, y_label, &lines, SeriesLabelPosition::UpperRight).ok()
+}
+
 /// Writes `<stem>-error-h.svg` and `<stem>-error-time.svg` (those that apply) into `dir`.
 pub fn convergence_plots(
     result: &SuiteResult,

@@ -37,8 +37,13 @@
 //! # radius = 0.5
 //! # with an optional
 //! # [level-set]                    # stabilisation = "galerkin" | "supg" (delta = 1)
-//! # reinitialisation = "none"      # | "brute-force" (subdivisions = 8)
+//! # reinitialisation = "none"      # | "brute-force" (subdivisions = 8) | "fast-brute-force"
+//! #                                #   (subdivisions = 8) | "fast-marching" (subdivisions = 8)
 //! #                                #   | "clipping" (band = 0.2) | "implicit" (lambda = 0.01)
+//! # every = 1                      # post-step methods: reinitialise every k-th sub-step, or
+//! # gradient-band = [0.5, 2.0]     #   when |∇φ| on the interface leaves [a, b] (0 < a < 1 < b)
+//! # area-correction = "none"       # | "global": φ shifted so the total solid area stays the
+//! #                                #   initial one, after each reinitialisation
 //!
 //! [body-force]                   # optional, flow models: f(x, y, t) per unit mass
 //! f = ["1", "0"]
@@ -95,6 +100,7 @@ use std::path::{Path, PathBuf};
 use eulerfsi::fem::mesh::QuadMesh;
 use eulerfsi::flow::navier_stokes::ViscousForm;
 use eulerfsi::solid::level_set::{Disk, Reinitialisation, Stabilisation};
+use eulerfsi::solid::redistance::{AreaCorrection, ReinitSchedule, Trigger};
 use eulerfsi::time::scheme::TimeScheme;
 use serde::{Deserialize, Deserializer};
 
@@ -232,6 +238,21 @@ pub struct LevelSetTable {
     pub band: Option<f64>,
     /// Implicit: the penalty λ (length²/time), thesis eq. (3.3.4).
     pub lambda: Option<f64>,
+    /// Post-step methods and the area correction: every k-th sub-step.
+    pub every: Option<usize>,
+    /// Post-step methods and the area correction: when |∇φ| on the interface leaves [a, b].
+    pub gradient_band: Option<[f64; 2]>,
+    /// `"none"` or `"global"` (the total area of the solids held at its initial value).
+    #[serde(default)]
+    pub area_correction: AreaCorrectionName,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AreaCorrectionName {
+    #[default]
+    None,
+    Global,
 }
 
 #[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize)]
@@ -260,6 +281,8 @@ pub enum ReinitialisationName {
     #[default]
     None,
     BruteForce,
+    FastBruteForce,
+    FastMarching,
     Clipping,
     Implicit,
 }
@@ -662,15 +685,28 @@ pub enum DiagnosticTable {
     /// The solids' shape (elastic model): [`SHAPE_COLUMNS`].
     Shape {},
     /// Each solid's shape ([`eulerfsi::solid::solids`]): [`SOLID_COLUMNS`] with the
-    /// solid's number (1, 2, … in the order of `[[solid]]`), `min_gap`, the closest
-    /// approach of two disks' interfaces, and `curves`, the closed interface curves found
-    /// (more than the disks: stray pieces of solid).
+    /// solid's number (1, 2, … in the order of `[[solid]]`), then [`SOLIDS_TAIL_COLUMNS`]:
+    /// `min_gap`, the closest approach of two disks' interfaces, `curves`, the closed
+    /// interface curves found (more than the disks: stray pieces of solid), |∇φ| on the
+    /// interface and the reinitialisations' count and cost.
     Solids {},
 }
 
 /// The columns of `type = "solids"` per solid, suffixed `_1`, `_2`, …: its area, centroid,
 /// Taylor deformation (second moments) and largest radius deviation from its own radius.
 pub const SOLID_COLUMNS: [&str; 5] = ["area", "cx", "cy", "taylor_d", "radius_dev"];
+
+/// The columns of `type = "solids"` after the per-solid ones: the closest approach of two
+/// interfaces, the closed curves, the range of |∇φ| on the interface (segment midpoints),
+/// and the post-step reinitialisations so far with their seconds (SPEC §3; thesis §3.3).
+pub const SOLIDS_TAIL_COLUMNS: [&str; 6] = [
+    "min_gap",
+    "curves",
+    "grad_min",
+    "grad_max",
+    "reinit_calls",
+    "reinit_s",
+];
 
 /// The columns of `type = "shape"`: the solid area ∫ H(−φ), its error in % against π Σ r²,
 /// the centroid, the Taylor deformation D = (L − B)/(L + B) of the longest closed interface
@@ -705,7 +741,7 @@ impl DiagnosticTable {
                 let mut out: Vec<String> = (1..=solids)
                     .flat_map(|i| SOLID_COLUMNS.map(|c| format!("{c}_{i}")))
                     .collect();
-                out.extend(["min_gap".into(), "curves".into()]);
+                out.extend(SOLIDS_TAIL_COLUMNS.map(String::from));
                 out
             }
             _ => self.columns(),
@@ -794,6 +830,7 @@ pub struct ElasticModel {
     pub disks: Vec<Disk>,
     pub stabilisation: Stabilisation,
     pub reinitialisation: Reinitialisation,
+    pub reinit_schedule: ReinitSchedule,
 }
 
 /// The transport model of a scene, checked (`model = "transport"`).
@@ -803,6 +840,7 @@ pub struct TransportModel {
     pub disks: Vec<Disk>,
     pub stabilisation: Stabilisation,
     pub reinitialisation: Reinitialisation,
+    pub reinit_schedule: ReinitSchedule,
 }
 
 /// The time stepping of an unsteady scene.
@@ -1573,7 +1611,7 @@ fn elastic_model(file: &SceneFile, source: &str) -> Result<Option<ElasticModel>,
             ));
         }
     }
-    let (stabilisation, reinitialisation) = level_set_methods(file, source)?;
+    let (stabilisation, reinitialisation, reinit_schedule) = level_set_methods(file, source)?;
     Ok(Some(ElasticModel {
         shear_modulus: g,
         formulation,
@@ -1584,6 +1622,7 @@ fn elastic_model(file: &SceneFile, source: &str) -> Result<Option<ElasticModel>,
         disks,
         stabilisation,
         reinitialisation,
+        reinit_schedule,
     }))
 }
 
@@ -1654,7 +1693,7 @@ fn unsteady_from_rest(file: &SceneFile, source: &str) -> Result<(), SceneError> 
 fn level_set_methods(
     file: &SceneFile,
     source: &str,
-) -> Result<(Stabilisation, Reinitialisation), SceneError> {
+) -> Result<(Stabilisation, Reinitialisation, ReinitSchedule), SceneError> {
     let bad = |key: &str, message: String| invalid(source, key, message);
     let ls = file.level_set.clone().unwrap_or_default();
     // every parameter belongs to one method: a stray one is a mistake, not a default
@@ -1692,8 +1731,13 @@ fn level_set_methods(
     only(
         "subdivisions",
         ls.subdivisions.is_some(),
-        r == ReinitialisationName::BruteForce,
-        "reinitialisation \"brute-force\"",
+        matches!(
+            r,
+            ReinitialisationName::BruteForce
+                | ReinitialisationName::FastBruteForce
+                | ReinitialisationName::FastMarching
+        ),
+        "reinitialisation \"brute-force\", \"fast-brute-force\" or \"fast-marching\"",
     )?;
     only(
         "band",
@@ -1709,12 +1753,20 @@ fn level_set_methods(
     )?;
     let reinitialisation = match r {
         ReinitialisationName::None => Reinitialisation::None,
-        ReinitialisationName::BruteForce => {
+        ReinitialisationName::BruteForce
+        | ReinitialisationName::FastBruteForce
+        | ReinitialisationName::FastMarching => {
             let subdivisions = ls.subdivisions.unwrap_or(8);
             if subdivisions == 0 {
                 return Err(bad("level-set.subdivisions", "must be at least 1".into()));
             }
-            Reinitialisation::BruteForce { subdivisions }
+            match r {
+                ReinitialisationName::BruteForce => Reinitialisation::BruteForce { subdivisions },
+                ReinitialisationName::FastBruteForce => {
+                    Reinitialisation::FastBruteForce { subdivisions }
+                }
+                _ => Reinitialisation::FastMarching { subdivisions },
+            }
         }
         ReinitialisationName::Clipping => Reinitialisation::Clipping {
             band: positive("band", ls.band.unwrap_or(0.2))?,
@@ -1730,7 +1782,55 @@ fn level_set_methods(
             Reinitialisation::Implicit { lambda }
         }
     };
-    Ok((stabilisation, reinitialisation))
+    // when: only a post-step method or an area correction has a schedule
+    let area_correction = match ls.area_correction {
+        AreaCorrectionName::None => AreaCorrection::None,
+        AreaCorrectionName::Global => AreaCorrection::Global,
+    };
+    let post_step = !matches!(
+        r,
+        ReinitialisationName::None | ReinitialisationName::Implicit
+    ) || area_correction != AreaCorrection::None;
+    let scheduled_by = "a post-step reinitialisation (\"brute-force\", \"fast-brute-force\", \"fast-marching\", \"clipping\") or area-correction = \"global\"";
+    only("every", ls.every.is_some(), post_step, scheduled_by)?;
+    only(
+        "gradient-band",
+        ls.gradient_band.is_some(),
+        post_step,
+        scheduled_by,
+    )?;
+    let trigger = match (ls.every, ls.gradient_band) {
+        (Some(_), Some(_)) => {
+            return Err(bad(
+                "level-set.gradient-band",
+                "give either every = k or gradient-band = [a, b], not both".into(),
+            ))
+        }
+        (Some(k), None) => {
+            if k == 0 {
+                return Err(bad(
+                    "level-set.every",
+                    "must be a whole number ≥ 1 (reinitialise every k-th sub-step)".into(),
+                ));
+            }
+            Trigger::Every { k }
+        }
+        (None, Some([lo, hi])) => {
+            if !(lo > 0.0 && lo < 1.0 && hi > 1.0 && hi.is_finite()) {
+                return Err(bad(
+                    "level-set.gradient-band",
+                    format!("must be [a, b] with 0 < a < 1 < b, got [{lo}, {hi}]"),
+                ));
+            }
+            Trigger::GradientBand { lo, hi }
+        }
+        (None, None) => Trigger::Every { k: 1 },
+    };
+    let schedule = ReinitSchedule {
+        trigger,
+        area_correction,
+    };
+    Ok((stabilisation, reinitialisation, schedule))
 }
 
 /// Compiles a vector formula given at a key (the scene's parameters already bound).
@@ -1765,12 +1865,13 @@ fn transport_model(
     })?;
     let disks = solid_disks(file, source)?;
     unsteady_from_rest(file, source)?;
-    let (stabilisation, reinitialisation) = level_set_methods(file, source)?;
+    let (stabilisation, reinitialisation, reinit_schedule) = level_set_methods(file, source)?;
     Ok(Some(TransportModel {
         velocity: vector("velocity.u", &velocity.u)?,
         disks,
         stabilisation,
         reinitialisation,
+        reinit_schedule,
     }))
 }
 

@@ -31,6 +31,7 @@ use eulerfsi::linsolve::LinearSolver;
 use eulerfsi::newton::{JacobianUpdate, KrylovSettings, NewtonSettings};
 use eulerfsi::solid::fluid_solid::{FluidSolidFlow, FluidSolidState, PhysicalPressure};
 use eulerfsi::solid::interface::{solid_shape, SolidShape};
+use eulerfsi::solid::redistance::{interface_gradient_range, ReinitStats};
 use eulerfsi::solid::solids::{SolidTracker, SolidsShape};
 use eulerfsi::solid::transport::{TransportProblem, TransportState};
 use eulerfsi::time::stepper::{self, Restorable, SolveStats, ThetaProblem};
@@ -276,9 +277,18 @@ struct StateView<'v> {
     shape: Option<SolidShape>,
     /// Each solid's shape (`type = "solids"`).
     solids: Option<SolidsShape>,
+    /// The level set's |∇φ| range on the interface and the reinitialisations' cost
+    /// (`type = "solids"`).
+    level_set: Option<LevelSetView>,
     /// The physical pressure at a point where it is not the pressure unknown (the elastic
     /// model's p = p̃ + ½ G tr S).
     pressure: Option<&'v dyn Fn([f64; 2]) -> Option<f64>>,
+}
+
+/// The level-set columns of `type = "solids"`.
+struct LevelSetView {
+    gradient: Option<(f64, f64)>,
+    reinit: ReinitStats,
 }
 
 /// What a VTK step writes of a state.
@@ -417,6 +427,9 @@ impl<'a> Outputs<'a> {
                     }
                     out.push(s.min_gap);
                     out.push(s.curves as f64);
+                    let ls = v.level_set.as_ref().expect("the solid models pass the level set");
+                    let (gmin, gmax) = ls.gradient.unwrap_or((f64::NAN, f64::NAN));
+                    out.extend([gmin, gmax, ls.reinit.calls as f64, ls.reinit.seconds]);
                 }
             }
         }
@@ -1154,6 +1167,7 @@ fn run_steady(
             force: &force,
             shape: None,
             solids: None,
+            level_set: None,
             pressure: None,
         }));
         series.push(row)?;
@@ -1273,6 +1287,7 @@ fn run_flow(
             force: &force,
             shape: None,
             solids: None,
+            level_set: None,
             pressure: None,
         })
     };
@@ -1353,6 +1368,7 @@ fn run_elastic(
         newton: newton_settings(scene, opts),
         stabilisation: model.stabilisation,
         reinitialisation: model.reinitialisation,
+        reinit_schedule: model.reinit_schedule,
         initial_b_width,
         discontinuities: ts.discontinuities.clone(),
     };
@@ -1375,6 +1391,15 @@ fn run_elastic(
             .as_ref()
             .map(|t| t.borrow_mut().measure(s.mesh(), s.dofs(), s.phi()));
         let pressure = |p: [f64; 2]| flow.physical_pressure_at(s, p);
+        let level_set = tracker.as_ref().map(|_| LevelSetView {
+            gradient: interface_gradient_range(
+                s.mesh(),
+                s.dofs(),
+                s.phi(),
+                INTERFACE_SUBDIVISIONS,
+            ),
+            reinit: s.reinit_stats(),
+        });
         o.diagnostics(&StateView {
             dofs: s.dofs(),
             x: &s.base.x,
@@ -1382,6 +1407,7 @@ fn run_elastic(
             force: &|_| None,
             shape,
             solids,
+            level_set,
             pressure: Some(&pressure),
         })
     };
@@ -1435,6 +1461,7 @@ fn run_transport(
         scheme: ts.scheme,
         stabilisation: model.stabilisation,
         reinitialisation: model.reinitialisation,
+        reinit_schedule: model.reinit_schedule,
         quadrature: 4,
         newton: newton_settings(scene, opts),
     };
@@ -1460,6 +1487,15 @@ fn run_transport(
         let solids = tracker
             .as_ref()
             .map(|t| t.borrow_mut().measure(o.mesh, s.base.dofs(), s.phi()));
+        let level_set = tracker.as_ref().map(|_| LevelSetView {
+            gradient: interface_gradient_range(
+                o.mesh,
+                s.base.dofs(),
+                s.phi(),
+                INTERFACE_SUBDIVISIONS,
+            ),
+            reinit: s.reinitialiser.stats,
+        });
         o.diagnostics(&StateView {
             dofs: s.base.dofs(),
             x: &s.base.x,
@@ -1467,6 +1503,7 @@ fn run_transport(
             force: &|_| None,
             shape: Some(shape),
             solids,
+            level_set,
             pressure: None,
         })
     };

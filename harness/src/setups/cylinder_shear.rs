@@ -187,6 +187,7 @@ impl CylinderShear {
             },
             stabilisation: self.cfg.stabilisation,
             reinitialisation: self.cfg.reinitialisation,
+            reinit_schedule: Default::default(),
             initial_b_width: self.initial_b_width,
             discontinuities: if self.cfg.rannacher {
                 vec![0.0, self.cfg.shear_until]

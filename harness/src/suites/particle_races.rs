@@ -158,12 +158,89 @@ pub fn run_couette_race(
     Ok(result)
 }
 
-/// `two-balls-shear` with do-nothing and periodic sides at the levels: time reached, the
+/// A reinitialisation of the two-balls-shear runs: its label (the `reinit` column) and the
+/// scene overrides that choose it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReinitCase {
+    pub label: &'static str,
+    pub sets: Vec<String>,
+}
+
+impl ReinitCase {
+    fn new(label: &'static str, sets: &[&str]) -> Self {
+        Self {
+            label,
+            sets: sets.iter().map(|s| format!("level-set.{s}")).collect(),
+        }
+    }
+
+    /// The thesis' three remedies and none (thesis §4.2.2): implicit λ = 0.01 (eq. (3.3.4)),
+    /// brute force after every sub-step (§3.3.1), clipping at |φ| = 0.2 (Fig. 59).
+    pub fn thesis() -> Vec<Self> {
+        vec![
+            Self::new("none", &[]),
+            Self::new("implicit", &["reinitialisation=\"implicit\""]),
+            Self::new("brute-force", &["reinitialisation=\"brute-force\""]),
+            Self::new("clipping", &["reinitialisation=\"clipping\""]),
+        ]
+    }
+
+    /// Ours: fast brute force (R*-tree) every 5 sub-steps with the global area correction.
+    pub fn ours() -> Self {
+        Self::new(
+            "fast-bf/5+area",
+            &[
+                "reinitialisation=\"fast-brute-force\"",
+                "every=5",
+                "area-correction=\"global\"",
+            ],
+        )
+    }
+}
+
+/// The failure criteria of the two-balls-shear rows (those of the stability map): a disk's
+/// area off its initial one by more than 1 %, a disk without its curve or more closed curves
+/// than disks (an intrusion or a merge), |∇φ| on the interface outside [0.5, 2]. The first
+/// time one holds, with the reason.
+fn first_shape_failure(rows: &[Map<String, Value>], disks: usize) -> Option<(f64, String)> {
+    let first = rows.first()?;
+    rows.iter().find_map(|r| {
+        let t = col(r, "t");
+        for i in 1..=disks {
+            let (a0, a) = (
+                col(first, &format!("area_{i}")),
+                col(r, &format!("area_{i}")),
+            );
+            if !a.is_finite() {
+                return Some((t, format!("disk {i} lost its curve")));
+            }
+            let change = 100.0 * (a - a0).abs() / a0;
+            if change > 1.0 {
+                return Some((t, format!("disk {i} area changed by {change:.2} %")));
+            }
+        }
+        if col(r, "curves") > disks as f64 {
+            return Some((t, format!("{} closed curves", col(r, "curves"))));
+        }
+        let (gmin, gmax) = (col(r, "grad_min"), col(r, "grad_max"));
+        if gmin < 0.5 || gmax > 2.0 {
+            return Some((t, format!("|∇φ| on the interface in [{gmin:.2}, {gmax:.2}]")));
+        }
+        None
+    })
+}
+
+/// `two-balls-shear` with do-nothing and periodic sides at the levels, each with the
+/// reinitialisations `reinits` (the periodic variant with the first only): time reached, the
 /// worst disk's largest area change against its own initial area, whether (and when) the
-/// centroids' x order swapped (roll-over), and the radius deviation at the end in units of h.
+/// centroids' x order swapped (roll-over), the radius deviation at the end in units of h,
+/// the first time a failure criterion of [`first_shape_failure`] held, and the cost of the
+/// reinitialisations.
 pub fn run_two_balls_shear(
     levels: Levels,
     bcs: &[&str],
+    reinits: &[ReinitCase],
+    t_end: f64,
     verbose: bool,
 ) -> Result<SuiteResult, HarnessError> {
     let mut result = SuiteResult::new("two-balls-shear");
@@ -178,69 +255,158 @@ pub fn run_two_balls_shear(
                     )))
                 }
             };
-            let started = Instant::now();
-            let sets = vec![format!("level={level}"), "output.vtk=false".into()];
-            let (summary, rows, h) =
-                run_scene(scene, &sets, &format!("two-balls-{level}-{bc}"), verbose)?;
-            let first = rows.first().cloned().unwrap_or_default();
-            let mut max_change = 0.0f64;
-            for r in &rows {
-                for i in 1..=2 {
-                    let (a0, a) = (
-                        col(&first, &format!("area_{i}")),
-                        col(r, &format!("area_{i}")),
-                    );
-                    let change = 100.0 * (a - a0).abs() / a0;
-                    // a disk without a component (merged, lost) counts as lost entirely
-                    max_change = max_change.max(if change.is_finite() { change } else { 100.0 });
-                }
+            let cases = if bc == "periodic" {
+                &reinits[..1.min(reinits.len())]
+            } else {
+                reinits
+            };
+            for case in cases {
+                let started = Instant::now();
+                let mut sets = vec![
+                    format!("level={level}"),
+                    "output.vtk=false".into(),
+                    format!("time.t-end={t_end}"),
+                ];
+                sets.extend(case.sets.iter().cloned());
+                let tag = format!("two-balls-{level}-{bc}-{}", case.label.replace('/', "_"));
+                let (summary, rows, h) = run_scene(scene, &sets, &tag, verbose)?;
+                result.rows.push(two_balls_row(
+                    bc,
+                    level,
+                    case.label,
+                    t_end,
+                    &summary,
+                    &rows,
+                    h,
+                    started.elapsed().as_secs_f64(),
+                ));
             }
-            let last = rows.last().cloned().unwrap_or_default();
-            let radius_dev_end = (1..=2)
-                .map(|i| col(&last, &format!("radius_dev_{i}")))
-                .fold(0.0f64, |m, v| if v.is_nan() { f64::NAN } else { m.max(v) });
-            let roll_over = first_sign_change(&rows, |r| col(r, "cx_1") - col(r, "cx_2"));
-            let min_gap = rows
-                .iter()
-                .map(|r| col(r, "min_gap"))
-                .filter(|g| g.is_finite())
-                .fold(f64::NAN, f64::min);
-            let max_curves = rows.iter().map(|r| col(r, "curves")).fold(0.0f64, f64::max);
-            let mut row = Row::new();
-            row.insert("bc".into(), json!(bc));
-            row.insert("max_curves".into(), json!(max_curves));
-            row.insert("level".into(), json!(level));
-            row.insert("reinit".into(), json!("none"));
-            row.insert("h".into(), json!(h));
-            row.insert("t_reached".into(), json!(summary.t));
-            row.insert("t_end".into(), json!(10.0));
-            row.insert("failure".into(), json!(summary.failure.unwrap_or_default()));
-            row.insert("max_area_change_pct".into(), json!(max_change));
-            row.insert("radius_dev_end_h".into(), json!(radius_dev_end / h));
-            row.insert("roll_over_t".into(), json!(roll_over));
-            row.insert("min_gap".into(), json!(min_gap));
-            row.insert(
-                "cx_end".into(),
-                json!([col(&last, "cx_1"), col(&last, "cx_2")]),
-            );
-            row.insert("ndof".into(), json!(summary.ndof));
-            row.insert("wall_s".into(), json!(started.elapsed().as_secs_f64()));
-            result.rows.push(row);
         }
     }
     result
         .meta
         .insert("key_columns".into(), json!(["bc", "level", "reinit"]));
-    result.meta.insert("time_columns".into(), json!(["wall_s"]));
+    result
+        .meta
+        .insert("time_columns".into(), json!(["wall_s", "reinit_s"]));
     result.meta.insert(
         "title".into(),
         json!("two-balls-shear: two disks in shear, do-nothing and periodic sides (thesis §4.2.2)"),
     );
     result.meta.insert(
         "description".into(),
-        json!("max_area_change_pct: the worst disk's largest |A(t) − A(0)|/A(0) over the run; roll_over_t: the first time the centroids' x order swaps (null: never); radius_dev_end_h: the larger of the two disks' max | |x − c| − r | at the end, in units of h."),
+        json!("max_area_change_pct: the worst disk's largest |A(t) − A(0)|/A(0) over the run; roll_over_t: the first time the centroids' x order swaps (null: never); radius_dev_end_h: the larger of the two disks' max | |x − c| − r | at the end, in units of h; t_fail, fail_reason: the first time a disk's area is off by > 1 %, a disk has no curve or there are more curves than disks, or |∇φ| on the interface leaves [0.5, 2] (null: never; failure is the solver's, empty when the run reached t_end); reinit_calls, reinit_s: the post-step reinitialisations and their seconds (implicit acts inside the transport step: 0 calls). Thesis failure times (do-nothing sides): implicit ≈ 1, brute force ≈ 2, clipping ≈ 6."),
     );
     Ok(result)
+}
+
+/// The thesis' reported failure times of its remedies (thesis §4.2.2).
+pub const THESIS_FAILURE: [(&str, f64); 3] =
+    [("implicit", 1.0), ("brute-force", 2.0), ("clipping", 6.0)];
+
+/// One row of `two-balls-shear`.
+#[allow(clippy::too_many_arguments)]
+fn two_balls_row(
+    bc: &str,
+    level: usize,
+    reinit: &str,
+    t_end: f64,
+    summary: &RunSummary,
+    rows: &[Map<String, Value>],
+    h: f64,
+    wall_s: f64,
+) -> Row {
+    let first = rows.first().cloned().unwrap_or_default();
+    let mut max_change = 0.0f64;
+    for r in rows {
+        for i in 1..=2 {
+            let (a0, a) = (
+                col(&first, &format!("area_{i}")),
+                col(r, &format!("area_{i}")),
+            );
+            let change = 100.0 * (a - a0).abs() / a0;
+            // a disk without a component (merged, lost) counts as lost entirely
+            max_change = max_change.max(if change.is_finite() { change } else { 100.0 });
+        }
+    }
+    let last = rows.last().cloned().unwrap_or_default();
+    let radius_dev_end = (1..=2)
+        .map(|i| col(&last, &format!("radius_dev_{i}")))
+        .fold(0.0f64, |m, v| if v.is_nan() { f64::NAN } else { m.max(v) });
+    let roll_over = first_sign_change(rows, |r| col(r, "cx_1") - col(r, "cx_2"));
+    let min_gap = rows
+        .iter()
+        .map(|r| col(r, "min_gap"))
+        .filter(|g| g.is_finite())
+        .fold(f64::NAN, f64::min);
+    let max_curves = rows.iter().map(|r| col(r, "curves")).fold(0.0f64, f64::max);
+    let shape_failure = first_shape_failure(rows, 2);
+    let (t_fail, fail_reason) = match (&summary.failure, shape_failure) {
+        (_, Some((t, why))) => (Some(t), why),
+        (Some(f), None) => (Some(summary.t), f.clone()),
+        (None, None) => (None, String::new()),
+    };
+    let thesis = THESIS_FAILURE
+        .iter()
+        .find(|(m, _)| *m == reinit)
+        .map(|p| p.1);
+    let calls = col(&last, "reinit_calls");
+    let reinit_s = col(&last, "reinit_s");
+    let mut row = Row::new();
+    row.insert("bc".into(), json!(bc));
+    row.insert("level".into(), json!(level));
+    row.insert("reinit".into(), json!(reinit));
+    row.insert("h".into(), json!(h));
+    row.insert("t_reached".into(), json!(summary.t));
+    row.insert("t_end".into(), json!(t_end));
+    row.insert(
+        "failure".into(),
+        json!(summary.failure.clone().unwrap_or_default()),
+    );
+    row.insert("t_fail".into(), json!(t_fail));
+    row.insert("fail_reason".into(), json!(fail_reason));
+    row.insert("thesis_t_fail".into(), json!(thesis));
+    row.insert("max_area_change_pct".into(), json!(max_change));
+    row.insert("radius_dev_end_h".into(), json!(radius_dev_end / h));
+    row.insert("roll_over_t".into(), json!(roll_over));
+    row.insert("min_gap".into(), json!(min_gap));
+    row.insert("max_curves".into(), json!(max_curves));
+    row.insert(
+        "cx_end".into(),
+        json!([col(&last, "cx_1"), col(&last, "cx_2")]),
+    );
+    row.insert("reinit_calls".into(), json!(calls));
+    row.insert("reinit_s".into(), json!(reinit_s));
+    row.insert(
+        "reinit_s_per_call".into(),
+        json!(if calls > 0.0 { reinit_s / calls } else { f64::NAN }),
+    );
+    row.insert("ndof".into(), json!(summary.ndof));
+    row.insert("wall_s".into(), json!(wall_s));
+    row
+}
+
+/// The accuracy-against-cost chart of the reinitialisations: per method, the worst disk's
+/// area change against the wall seconds of the run, one point per level (do-nothing sides).
+pub fn reinit_cost_svg(result: &SuiteResult) -> Option<String> {
+    let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    for r in result.rows.iter().filter(|r| r["bc"] == json!("do-nothing")) {
+        let label = r["reinit"].as_str().unwrap_or("?").to_string();
+        let point = (
+            r["wall_s"].as_f64().unwrap_or(f64::NAN),
+            r["max_area_change_pct"].as_f64().unwrap_or(f64::NAN),
+        );
+        match series.iter_mut().find(|(l, _)| *l == label) {
+            Some((_, pts)) => pts.push(point),
+            None => series.push((label, vec![point])),
+        }
+    }
+    crate::plots::loglog::cost_chart_svg(
+        "two-balls-shear (do-nothing): area change against cost, one point per level",
+        "wall time of the run [s]",
+        "max area change of a disk [%]",
+        &series,
+    )
 }
 
 /// Suite `couette-race`.
@@ -286,7 +452,26 @@ impl super::Suite for TwoBallsShear {
     }
     fn run(&self, o: &super::SuiteOptions) -> Result<SuiteResult, HarnessError> {
         let levels = o.levels.unwrap_or(Levels { first: 3, last: 3 });
-        run_two_balls_shear(levels, &["do-nothing", "periodic"], o.verbose)
+        let mut reinits = ReinitCase::thesis();
+        reinits.push(ReinitCase::ours());
+        run_two_balls_shear(levels, &["do-nothing", "periodic"], &reinits, 10.0, o.verbose)
+    }
+    /// The accuracy-against-cost chart of the reinitialisations.
+    fn plots(
+        &self,
+        r: &SuiteResult,
+        dir: &std::path::Path,
+        stem: &str,
+    ) -> std::io::Result<Vec<crate::plots::PlotFile>> {
+        let mut out = Vec::new();
+        crate::plots::save(
+            dir,
+            format!("{stem}-reinit-cost.svg"),
+            reinit_cost_svg(r),
+            "two-balls-shear: the worst disk's area change against the run's wall time, per reinitialisation".into(),
+            &mut out,
+        )?;
+        Ok(out)
     }
     /// None yet: SPEC §4's set-up lets no roll-over happen (the disks end ±0.49 apart).
     fn bounds(&self, _: &SuiteResult) -> Vec<crate::results::Bound> {

@@ -35,10 +35,11 @@ use crate::linsolve::LinearSolver;
 use crate::newton::{NewtonReport, NewtonSettings};
 use crate::solid::elastic::{min_eigenvalue, solid_heaviside, FluidSolid, Formulation, StressForm};
 use crate::solid::level_set::{
-    boundary_normals, reinitialise, signed_distance_to_disks, with_periodic_images, Disk,
+    boundary_normals, signed_distance_to_disks, with_periodic_images, Disk,
     LevelSetError, LevelSetTransport, Reinitialisation, Stabilisation, TransportKernel,
     TransportOptions,
 };
+use crate::solid::redistance::{ReinitSchedule, ReinitStats, Reinitialiser};
 use crate::time::scheme::TimeScheme;
 use crate::time::stepper::{self, Restorable, SavedTimeState, StepError, ThetaProblem, TimeState};
 
@@ -78,6 +79,8 @@ pub struct FluidSolidFlow<'a> {
     pub stabilisation: Stabilisation,
     /// Reinitialisation after each step (thesis §3.3); `Implicit` acts inside the step.
     pub reinitialisation: Reinitialisation,
+    /// When the post-step reinitialisation is applied, and the area correction.
+    pub reinit_schedule: ReinitSchedule,
     /// Width ε of the initial transition of B from the solid's I to the fluid's value,
     /// B = H_ε(φ) I + (1 − H_ε(φ)) B_fluid; 0: the thesis' sharp nodal jump.
     pub initial_b_width: f64,
@@ -110,6 +113,9 @@ pub struct FluidSolidState {
     passive: Option<PassiveLevelSet>,
     /// Time in the level-set transport and reinitialisation (`thesis`: a separate solve).
     pub level_set_s: f64,
+    /// `blended`, `thesis-sharp`: the post-step reinitialisation of the φ in the Newton
+    /// system (`thesis` has it in its passive transport); not restored by a retried step.
+    reinitialiser: Reinitialiser,
 }
 
 /// What a retried step restores of a [`FluidSolidState`] (serialisable: a checkpoint).
@@ -134,6 +140,15 @@ impl SavedFluidSolidState {
 }
 
 impl FluidSolidState {
+    /// The calls and seconds of the post-step reinitialisation (of the passive transport
+    /// for `thesis`).
+    pub fn reinit_stats(&self) -> ReinitStats {
+        match &self.passive {
+            Some(p) => p.transport.reinitialiser().stats,
+            None => self.reinitialiser.stats,
+        }
+    }
+
     /// The number of values of φ beside the Newton system (`thesis`), if any.
     pub fn n_passive(&self) -> Option<usize> {
         self.passive.as_ref().map(|p| p.phi.len())
@@ -307,6 +322,7 @@ impl<'a> FluidSolidFlow<'a> {
             let options = TransportOptions {
                 stabilisation: self.stabilisation,
                 reinitialisation: self.reinitialisation,
+                schedule: self.reinit_schedule,
                 ..TransportOptions::crank_nicolson(1.0)
             };
             Some(PassiveLevelSet {
@@ -323,6 +339,7 @@ impl<'a> FluidSolidFlow<'a> {
             inflow_changes: 0,
             passive,
             level_set_s: 0.0,
+            reinitialiser: Reinitialiser::new(self.reinitialisation, self.reinit_schedule),
         };
         self.prepare(&mut state, t0);
         Ok(state)
@@ -503,13 +520,10 @@ impl ThetaProblem for FluidSolidFlow<'_> {
                 .step(mesh, &p.dofs, &mut p.phi)
                 .map_err(level_set)?;
         } else {
-            reinitialise(
-                mesh,
-                state.base.disc.dofs(),
-                &mut state.base.x,
-                self.reinitialisation,
-            )
-            .map_err(level_set)?;
+            state
+                .reinitialiser
+                .after_substep(mesh, state.base.disc.dofs(), &mut state.base.x, old)
+                .map_err(level_set)?;
         }
         state.level_set_s += started.elapsed().as_secs_f64();
         Ok(())
@@ -563,6 +577,7 @@ mod tests {
                 newton: NewtonSettings::default(),
                 stabilisation: Stabilisation::Galerkin,
                 reinitialisation: Reinitialisation::None,
+                reinit_schedule: ReinitSchedule::default(),
                 initial_b_width: 0.0,
                 discontinuities: Vec::new(),
             };

@@ -74,6 +74,17 @@ impl CellLevelSet {
         out
     }
 
+    /// The physical gradient ∇φ at reference point `s`.
+    pub fn gradient(&self, s: [f64; 2]) -> [f64; 2] {
+        let (_, _, grad) = map_point(&self.nodes, &q2::values(s), &q2::gradients(s));
+        let mut g = [0.0; 2];
+        for a in 0..9 {
+            g[0] += grad[a][0] * self.phi[a];
+            g[1] += grad[a][1] * self.phi[a];
+        }
+        g
+    }
+
     /// Physical point and |det J| at reference point `s`.
     #[inline]
     pub fn map(&self, s: [f64; 2]) -> ([f64; 2], f64) {

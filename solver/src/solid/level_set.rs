@@ -33,7 +33,8 @@ use crate::fem::dofmap::{DofMap, Field, FieldDofs, FieldSet, LocalLayout};
 use crate::fem::mesh::QuadMesh;
 use crate::fem::quadrature::QuadratureRule;
 use crate::linsolve::{LinearSolver, LinearSolverError};
-use crate::solid::interface::{zero_level_segments, CellLevelSet};
+use crate::solid::interface::zero_level_segments;
+use crate::solid::redistance::{self, ReinitSchedule, Reinitialiser};
 use crate::sparse::CscMatrix;
 
 /// The name of the level-set field in a dof map.
@@ -423,14 +424,23 @@ pub enum Reinitialisation {
     Implicit { lambda: f64 },
     /// Clipping (thesis §4.2.2, Fig. 59): φ held at ±band outside the band |φ| < band.
     Clipping { band: f64 },
+    /// Brute-force redistancing with the nearest segment from an R*-tree over the
+    /// segments, O(N log M) ([`crate::solid::redistance::nearest_segment_distance_fast`]);
+    /// the same values as `BruteForce`.
+    FastBruteForce { subdivisions: usize },
+    /// The band of cut cells as `FastBruteForce`, the other nodes by fast marching on the
+    /// Q2 node lattice, O(N log N) ([`crate::solid::redistance::fast_marching`]).
+    FastMarching { subdivisions: usize },
 }
 
 impl Reinitialisation {
-    fn validate(&self) -> Result<(), LevelSetError> {
+    pub fn validate(&self) -> Result<(), LevelSetError> {
         match *self {
-            Reinitialisation::BruteForce { subdivisions: 0 } => Err(LevelSetError::Parameter(
-                "brute-force redistancing needs ≥ 1 subdivision".into(),
-            )),
+            Reinitialisation::BruteForce { subdivisions: 0 }
+            | Reinitialisation::FastBruteForce { subdivisions: 0 }
+            | Reinitialisation::FastMarching { subdivisions: 0 } => Err(
+                LevelSetError::Parameter("redistancing needs ≥ 1 subdivision".into()),
+            ),
             Reinitialisation::Implicit { lambda } if !(lambda >= 0.0 && lambda.is_finite()) => {
                 Err(LevelSetError::Parameter(format!(
                     "implicit reinitialisation needs λ ≥ 0, got {lambda}"
@@ -450,6 +460,8 @@ impl Reinitialisation {
             Reinitialisation::BruteForce { .. } => "brute-force",
             Reinitialisation::Implicit { .. } => "implicit",
             Reinitialisation::Clipping { .. } => "clipping",
+            Reinitialisation::FastBruteForce { .. } => "fast-brute-force",
+            Reinitialisation::FastMarching { .. } => "fast-marching",
         }
     }
 }
@@ -461,9 +473,11 @@ pub struct ReinitReport {
     pub segments: usize,
     /// Nodes whose value changed.
     pub changed: usize,
+    /// Whether the schedule's trigger fired ([`crate::solid::redistance::Reinitialiser`]).
+    pub fired: bool,
 }
 
-/// Applies the post-step part of `method` to φ in `x`: brute-force redistancing or clipping.
+/// Applies the post-step part of `method` to φ in `x`: a redistancing or clipping.
 /// `None` and `Implicit` (which acts inside the transport step) leave φ unchanged.
 /// Brute force with no interface in the field leaves φ unchanged too.
 pub fn reinitialise(
@@ -477,16 +491,19 @@ pub fn reinitialise(
     let mut report = ReinitReport::default();
     match method {
         Reinitialisation::None | Reinitialisation::Implicit { .. } => {}
+        Reinitialisation::FastBruteForce { subdivisions } => {
+            report = redistance::nearest_segment_distance_fast(mesh, dofs, phi, subdivisions);
+        }
+        Reinitialisation::FastMarching { subdivisions } => {
+            report = redistance::fast_marching(mesh, dofs, phi, subdivisions);
+        }
         Reinitialisation::BruteForce { subdivisions } => {
             let segments = zero_level_segments(mesh, dofs, phi, subdivisions);
             report.segments = segments.len();
             if segments.is_empty() {
                 return Ok(report);
             }
-            let cells: std::collections::HashMap<usize, CellLevelSet> = segments
-                .iter()
-                .map(|s| (s.cell, CellLevelSet::new(mesh, dofs, phi, s.cell)))
-                .collect();
+            let cells = redistance::cut_cells(mesh, dofs, phi, &segments);
             let groups = segment_groups(&segments);
             let mut bounds = vec![0.0; groups.len()];
             for (v, p) in phi.iter_mut().zip(&dofs.q2_coords) {
@@ -518,16 +535,7 @@ pub fn reinitialise(
                 // the chord is within O(h_sub²) of the curve; the foot point on the Q2 zero
                 // set removes that bias (chords of a convex solid lie inside it, so chord
                 // distances alone shrink the solid at every redistancing)
-                let s = &segments[at];
-                let (_, t) = s.closest(*p);
-                let s0 = [
-                    s.ref_a[0] + t * (s.ref_b[0] - s.ref_a[0]),
-                    s.ref_a[1] + t * (s.ref_b[1] - s.ref_a[1]),
-                ];
-                let d = match cells[&s.cell].foot_point(*p, s0) {
-                    Some(f) => (p[0] - f[0]).hypot(p[1] - f[1]),
-                    None => best,
-                };
+                let d = redistance::foot_distance(&cells, &segments[at], *p, best);
                 let new = if *v < 0.0 { -d } else { d };
                 if new != *v {
                     report.changed += 1;
@@ -606,6 +614,8 @@ pub struct TransportOptions {
     pub theta: f64,
     pub stabilisation: Stabilisation,
     pub reinitialisation: Reinitialisation,
+    /// When the post-step reinitialisation is applied, and the area correction.
+    pub schedule: ReinitSchedule,
     /// Gauss points per direction in assembly (4: exact for the Q2 × linear-velocity
     /// transport integrand on affine cells, with room for the SUPG terms).
     pub quadrature: usize,
@@ -620,6 +630,7 @@ impl TransportOptions {
             theta: 0.5,
             stabilisation: Stabilisation::Galerkin,
             reinitialisation: Reinitialisation::None,
+            schedule: ReinitSchedule::default(),
             quadrature: 4,
         }
     }
@@ -652,7 +663,8 @@ impl TransportOptions {
             }
             _ => {}
         }
-        self.reinitialisation.validate()
+        self.reinitialisation.validate()?;
+        self.schedule.validate()
     }
 }
 
@@ -684,6 +696,8 @@ pub struct LevelSetTransport {
     boundary_normals: Vec<(usize, [f64; 2])>,
     /// Nodes held at inflow for the current velocity.
     inflow_nodes: Vec<usize>,
+    /// The post-step reinitialisation with its schedule and cost.
+    reinitialiser: Reinitialiser,
 }
 
 /// Outward normals of the boundary edges, summed per Q2 node (vertices and midpoints), by
@@ -746,7 +760,13 @@ impl LevelSetTransport {
             factored: false,
             boundary_normals: normals,
             inflow_nodes: Vec::new(),
+            reinitialiser: Reinitialiser::new(options.reinitialisation, options.schedule),
         })
+    }
+
+    /// The post-step reinitialisation (its counters: calls and seconds).
+    pub fn reinitialiser(&self) -> &Reinitialiser {
+        &self.reinitialiser
     }
 
     pub fn options(&self) -> &TransportOptions {
@@ -762,6 +782,8 @@ impl LevelSetTransport {
             ));
         }
         self.options = options;
+        self.reinitialiser.method = options.reinitialisation;
+        self.reinitialiser.schedule = options.schedule;
         self.update_inflow();
         self.factored = false;
         Ok(())
@@ -808,6 +830,12 @@ impl LevelSetTransport {
     ) -> Result<StepReport, LevelSetError> {
         check_len("Q2 nodes of the dof map", self.u1.len(), dofs.n_q2_nodes)?;
         let old = phi_nodal(dofs, x)?.to_vec();
+        // the reference area of an area correction is taken from the first φ seen
+        let old_full = if self.reinitialiser.needs_reference_area() {
+            x.to_vec()
+        } else {
+            Vec::new()
+        };
         let opts = self.options;
         let penalty = match opts.reinitialisation {
             Reinitialisation::Implicit { lambda } => Some(lambda),
@@ -859,7 +887,7 @@ impl LevelSetTransport {
         for ((p, o), d) in phi.iter_mut().zip(&old).zip(&r) {
             *p = o - d;
         }
-        report.reinit = reinitialise(mesh, dofs, x, opts.reinitialisation)?;
+        report.reinit = self.reinitialiser.after_substep(mesh, dofs, x, &old_full)?;
         Ok(report)
     }
 }

@@ -14,9 +14,10 @@ use crate::fem::dofmap::{Field, FieldSet};
 use crate::fem::mesh::QuadMesh;
 use crate::newton::NewtonSettings;
 use crate::solid::level_set::{
-    boundary_normals, reinitialise, signed_distance_to_disks, with_periodic_images, Disk,
-    LevelSetError, Reinitialisation, Stabilisation, TransportKernel, Velocity,
+    boundary_normals, signed_distance_to_disks, with_periodic_images, Disk, LevelSetError,
+    Reinitialisation, Stabilisation, TransportKernel, Velocity,
 };
+use crate::solid::redistance::{ReinitSchedule, Reinitialiser};
 use crate::time::scheme::TimeScheme;
 use crate::time::stepper::{Restorable, SavedTimeState, StepError, ThetaProblem, TimeState};
 
@@ -31,6 +32,8 @@ pub struct TransportProblem<'a> {
     pub stabilisation: Stabilisation,
     /// After each step (thesis §3.3); `Implicit` acts inside the step.
     pub reinitialisation: Reinitialisation,
+    /// When the post-step reinitialisation is applied, and the area correction.
+    pub reinit_schedule: ReinitSchedule,
     /// Gauss points per direction (4: exact for the Q2 × linear-velocity integrand on
     /// affine cells, as the standalone transport).
     pub quadrature: usize,
@@ -43,6 +46,8 @@ pub struct TransportState {
     boundary_normals: Vec<(usize, [f64; 2])>,
     /// The boundary nodes where u·n < 0 at the end of the last sub-step: φ held there.
     pub inflow_nodes: Vec<usize>,
+    /// The post-step reinitialisation with its counters (not restored by a retried step).
+    pub reinitialiser: Reinitialiser,
 }
 
 impl TransportState {
@@ -95,6 +100,7 @@ impl TransportProblem<'_> {
             base: TimeState::new(disc, x, t0),
             boundary_normals: normals,
             inflow_nodes: Vec::new(),
+            reinitialiser: Reinitialiser::new(self.reinitialisation, self.reinit_schedule),
         };
         self.prepare(&mut state, t0);
         Ok(state)
@@ -163,18 +169,15 @@ impl ThetaProblem for TransportProblem<'_> {
     fn after_substep(
         &self,
         state: &mut TransportState,
-        _old: &[f64],
+        old: &[f64],
         _k: f64,
         _theta: f64,
     ) -> Result<(), StepError> {
         let base = &mut state.base;
-        reinitialise(
-            &base.disc.mesh,
-            base.disc.dofs(),
-            &mut base.x,
-            self.reinitialisation,
-        )
-        .map_err(|e: LevelSetError| StepError::Model(Box::new(e)))?;
+        state
+            .reinitialiser
+            .after_substep(&base.disc.mesh, base.disc.dofs(), &mut base.x, old)
+            .map_err(|e: LevelSetError| StepError::Model(Box::new(e)))?;
         Ok(())
     }
 }
@@ -206,6 +209,7 @@ mod tests {
             scheme: TimeScheme::CrankNicolson,
             stabilisation: Stabilisation::Galerkin,
             reinitialisation: Reinitialisation::None,
+            reinit_schedule: ReinitSchedule::default(),
             quadrature: 4,
             newton: NewtonSettings::default(),
         };
