@@ -655,17 +655,19 @@ mod tests {
         }
     }
 
-    /// Fast marching from a distorted field of a disk r = 0.5 on [−1, 1]²: the error against
-    /// the exact |x − c| − r at every node is first order in h (a fitted rate ≥ 0.8 on
-    /// levels 3–6) and below 0.5 h on each level; the band nodes are exact to the discrete
-    /// interface's error.
+    /// Fast marching from a distorted field of a disk r = 0.5 on [−1, 1]², against the exact
+    /// |x − c| − r at the nodes, levels 3–6. Outside the disk (expanding fronts) the error is
+    /// first order: a fitted rate ≥ 0.9 (measured 8.5e-3 → 1.2e-3, rate 0.93, ratios → 2).
+    /// Inside, the fronts converge on the centre (where the characteristics meet) and the
+    /// error there falls only like h^0.57 (measured 4.2e-2 → 1.3e-2), so over all nodes the
+    /// stated bound is the error < 0.5 h on each level (measured 0.17 h … 0.40 h).
     #[test]
     fn fast_marching_is_a_distance_within_order_h() {
         let disk = Disk {
             centre: [0.1, -0.05],
             radius: 0.5,
         };
-        let mut errors = Vec::new();
+        let mut outside = Vec::new();
         let mut hs = Vec::new();
         for level in 3..=6 {
             let mesh = QuadMesh::square_pm1(level);
@@ -674,22 +676,23 @@ mod tests {
             distorted(&dofs, &mut x, &[disk]);
             let rep = fast_marching(&mesh, &dofs, &mut x, 8);
             assert!(rep.segments > 0);
-            let err = x
-                .iter()
-                .zip(&dofs.q2_coords)
-                .map(|(v, p)| {
-                    (v - ((p[0] - disk.centre[0]).hypot(p[1] - disk.centre[1]) - disk.radius))
-                        .abs()
-                })
-                .fold(0.0, f64::max);
+            let (mut all, mut out) = (0.0f64, 0.0f64);
+            for (v, p) in x.iter().zip(&dofs.q2_coords) {
+                let r = (p[0] - disk.centre[0]).hypot(p[1] - disk.centre[1]);
+                let e = (v - (r - disk.radius)).abs();
+                all = all.max(e);
+                if r >= disk.radius {
+                    out = out.max(e);
+                }
+            }
             let h = 2.0 / (1 << level) as f64;
-            assert!(err < 0.5 * h, "level {level}: error {err} ≥ h/2 = {}", h / 2.0);
-            errors.push(err);
+            assert!(all < 0.5 * h, "level {level}: error {all} ≥ h/2 = {}", h / 2.0);
+            outside.push(out);
             hs.push(h);
         }
         // least-squares slope of log error against log h
         let lx: Vec<f64> = hs.iter().map(|h| h.ln()).collect();
-        let ly: Vec<f64> = errors.iter().map(|e| e.ln()).collect();
+        let ly: Vec<f64> = outside.iter().map(|e| e.ln()).collect();
         let n = lx.len() as f64;
         let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
         let rate = lx
@@ -698,7 +701,10 @@ mod tests {
             .map(|(x, y)| (x - mx) * (y - my))
             .sum::<f64>()
             / lx.iter().map(|x| (x - mx) * (x - mx)).sum::<f64>();
-        assert!(rate > 0.8, "fast-marching rate {rate:.2}, errors {errors:?}");
+        assert!(
+            rate > 0.9,
+            "fast-marching rate outside {rate:.2}, errors {outside:?}"
+        );
     }
 
     /// The global correction brings the total area back to the target to 1e-10 (relative)
