@@ -211,7 +211,14 @@ pub fn cost_chart_svg(
             points: points.iter().copied().filter(drawable).collect(),
         })
         .collect();
-    render(title, x_label, y_label, &lines, SeriesLabelPosition::UpperRight).ok()
+    render(
+        title,
+        x_label,
+        y_label,
+        &lines,
+        SeriesLabelPosition::UpperRight,
+    )
+    .ok()
 }
 
 /// Writes `<stem>-error-h.svg` and `<stem>-error-time.svg` (those that apply) into `dir`.

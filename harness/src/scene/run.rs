@@ -427,7 +427,10 @@ impl<'a> Outputs<'a> {
                     }
                     out.push(s.min_gap);
                     out.push(s.curves as f64);
-                    let ls = v.level_set.as_ref().expect("the solid models pass the level set");
+                    let ls = v
+                        .level_set
+                        .as_ref()
+                        .expect("the solid models pass the level set");
                     let (gmin, gmax) = ls.gradient.unwrap_or((f64::NAN, f64::NAN));
                     out.extend([gmin, gmax, ls.reinit.calls as f64, ls.reinit.seconds]);
                 }
@@ -1392,12 +1395,7 @@ fn run_elastic(
             .map(|t| t.borrow_mut().measure(s.mesh(), s.dofs(), s.phi()));
         let pressure = |p: [f64; 2]| flow.physical_pressure_at(s, p);
         let level_set = tracker.as_ref().map(|_| LevelSetView {
-            gradient: interface_gradient_range(
-                s.mesh(),
-                s.dofs(),
-                s.phi(),
-                INTERFACE_SUBDIVISIONS,
-            ),
+            gradient: interface_gradient_range(s.mesh(), s.dofs(), s.phi(), INTERFACE_SUBDIVISIONS),
             reinit: s.reinit_stats(),
         });
         o.diagnostics(&StateView {

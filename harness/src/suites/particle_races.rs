@@ -224,7 +224,10 @@ fn first_shape_failure(rows: &[Map<String, Value>], disks: usize) -> Option<(f64
         }
         let (gmin, gmax) = (col(r, "grad_min"), col(r, "grad_max"));
         if gmin < 0.5 || gmax > 2.0 {
-            return Some((t, format!("|∇φ| on the interface in [{gmin:.2}, {gmax:.2}]")));
+            return Some((
+                t,
+                format!("|∇φ| on the interface in [{gmin:.2}, {gmax:.2}]"),
+            ));
         }
         None
     })
@@ -379,7 +382,11 @@ fn two_balls_row(
     row.insert("reinit_s".into(), json!(reinit_s));
     row.insert(
         "reinit_s_per_call".into(),
-        json!(if calls > 0.0 { reinit_s / calls } else { f64::NAN }),
+        json!(if calls > 0.0 {
+            reinit_s / calls
+        } else {
+            f64::NAN
+        }),
     );
     row.insert("ndof".into(), json!(summary.ndof));
     row.insert("wall_s".into(), json!(wall_s));
@@ -390,7 +397,11 @@ fn two_balls_row(
 /// area change against the wall seconds of the run, one point per level (do-nothing sides).
 pub fn reinit_cost_svg(result: &SuiteResult) -> Option<String> {
     let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
-    for r in result.rows.iter().filter(|r| r["bc"] == json!("do-nothing")) {
+    for r in result
+        .rows
+        .iter()
+        .filter(|r| r["bc"] == json!("do-nothing"))
+    {
         let label = r["reinit"].as_str().unwrap_or("?").to_string();
         let point = (
             r["wall_s"].as_f64().unwrap_or(f64::NAN),
@@ -454,7 +465,13 @@ impl super::Suite for TwoBallsShear {
         let levels = o.levels.unwrap_or(Levels { first: 3, last: 3 });
         let mut reinits = ReinitCase::thesis();
         reinits.push(ReinitCase::ours());
-        run_two_balls_shear(levels, &["do-nothing", "periodic"], &reinits, 10.0, o.verbose)
+        run_two_balls_shear(
+            levels,
+            &["do-nothing", "periodic"],
+            &reinits,
+            10.0,
+            o.verbose,
+        )
     }
     /// The accuracy-against-cost chart of the reinitialisations.
     fn plots(

@@ -35,9 +35,8 @@ use crate::linsolve::LinearSolver;
 use crate::newton::{NewtonReport, NewtonSettings};
 use crate::solid::elastic::{min_eigenvalue, solid_heaviside, FluidSolid, Formulation, StressForm};
 use crate::solid::level_set::{
-    boundary_normals, signed_distance_to_disks, with_periodic_images, Disk,
-    LevelSetError, LevelSetTransport, Reinitialisation, Stabilisation, TransportKernel,
-    TransportOptions,
+    boundary_normals, signed_distance_to_disks, with_periodic_images, Disk, LevelSetError,
+    LevelSetTransport, Reinitialisation, Stabilisation, TransportKernel, TransportOptions,
 };
 use crate::solid::redistance::{ReinitSchedule, ReinitStats, Reinitialiser};
 use crate::time::scheme::TimeScheme;

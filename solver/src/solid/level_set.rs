@@ -438,9 +438,9 @@ impl Reinitialisation {
         match *self {
             Reinitialisation::BruteForce { subdivisions: 0 }
             | Reinitialisation::FastBruteForce { subdivisions: 0 }
-            | Reinitialisation::FastMarching { subdivisions: 0 } => Err(
-                LevelSetError::Parameter("redistancing needs ≥ 1 subdivision".into()),
-            ),
+            | Reinitialisation::FastMarching { subdivisions: 0 } => Err(LevelSetError::Parameter(
+                "redistancing needs ≥ 1 subdivision".into(),
+            )),
             Reinitialisation::Implicit { lambda } if !(lambda >= 0.0 && lambda.is_finite()) => {
                 Err(LevelSetError::Parameter(format!(
                     "implicit reinitialisation needs λ ≥ 0, got {lambda}"

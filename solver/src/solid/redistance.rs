@@ -305,8 +305,7 @@ pub fn fast_marching(
                     }
                     (true, false) | (false, true) => {
                         let k = if accepted[ids[i]] { i } else { j };
-                        trial = dist[ids[k]]
-                            + (pts[c][0] - pts[k][0]).hypot(pts[c][1] - pts[k][1]);
+                        trial = dist[ids[k]] + (pts[c][0] - pts[k][0]).hypot(pts[c][1] - pts[k][1]);
                     }
                     _ => {}
                 }
@@ -553,8 +552,7 @@ impl Reinitialiser {
         }
         let started = Instant::now();
         let quad = AreaQuadrature::default();
-        if self.reference_area.is_none() && self.schedule.area_correction != AreaCorrection::None
-        {
+        if self.reference_area.is_none() && self.schedule.area_correction != AreaCorrection::None {
             self.reference_area = Some(solid_moments(mesh, dofs, phi_nodal(dofs, old)?, quad).area);
         }
         self.substeps += 1;
@@ -651,7 +649,10 @@ mod tests {
                 .zip(&slow)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
-            assert!(worst < 1e-12, "level {level}: fast and scan differ by {worst}");
+            assert!(
+                worst < 1e-12,
+                "level {level}: fast and scan differ by {worst}"
+            );
         }
     }
 
@@ -686,7 +687,11 @@ mod tests {
                 }
             }
             let h = 2.0 / (1 << level) as f64;
-            assert!(all < 0.5 * h, "level {level}: error {all} ≥ h/2 = {}", h / 2.0);
+            assert!(
+                all < 0.5 * h,
+                "level {level}: error {all} ≥ h/2 = {}",
+                h / 2.0
+            );
             outside.push(out);
             hs.push(h);
         }
@@ -771,17 +776,31 @@ mod tests {
             },
         );
         let mut y = old.clone();
-        assert!(!band.after_substep(&mesh, &dofs, &mut y, &old).unwrap().fired);
+        assert!(
+            !band
+                .after_substep(&mesh, &dofs, &mut y, &old)
+                .unwrap()
+                .fired
+        );
         for v in y.iter_mut() {
             *v *= 1.5;
         }
         let (gmin, gmax) = interface_gradient_range(&mesh, &dofs, &y, 4).unwrap();
         assert!(gmin > 1.4 && gmax < 1.6, "{gmin} {gmax}");
-        assert!(band.after_substep(&mesh, &dofs, &mut y, &old).unwrap().fired);
+        assert!(
+            band.after_substep(&mesh, &dofs, &mut y, &old)
+                .unwrap()
+                .fired
+        );
         // redistanced: back inside the band
         let (gmin, gmax) = interface_gradient_range(&mesh, &dofs, &y, 4).unwrap();
         assert!(gmin > 0.95 && gmax < 1.05, "{gmin} {gmax}");
-        assert!(!band.after_substep(&mesh, &dofs, &mut y, &old).unwrap().fired);
+        assert!(
+            !band
+                .after_substep(&mesh, &dofs, &mut y, &old)
+                .unwrap()
+                .fired
+        );
         assert_eq!(band.stats.calls, 1);
         assert!(band.stats.seconds > 0.0);
         // a bad band is refused
