@@ -286,6 +286,33 @@ pub fn run_two_balls_shear(
             }
         }
     }
+    // the judged method of ours ([`ReinitCase::ours`]), worst over the levels, do-nothing
+    let ours: Vec<&Row> = result
+        .rows
+        .iter()
+        .filter(|r| {
+            r["bc"] == json!("do-nothing") && r["reinit"] == json!(ReinitCase::ours().label)
+        })
+        .collect();
+    if !ours.is_empty() {
+        let worst = |k: &str, f: fn(f64, f64) -> f64, init: f64| {
+            ours.iter()
+                .map(|r| r[k].as_f64().unwrap_or(f64::NAN))
+                .fold(init, |a, v| if v.is_nan() { f64::NAN } else { f(a, v) })
+        };
+        result.summary.insert(
+            "ours_max_area_change_pct".into(),
+            json!(worst("max_area_change_pct", f64::max, 0.0)),
+        );
+        result.summary.insert(
+            "ours_radius_dev_end_h".into(),
+            json!(worst("radius_dev_end_h", f64::max, 0.0)),
+        );
+        result.summary.insert(
+            "ours_t_reached".into(),
+            json!(worst("t_reached", f64::min, f64::INFINITY)),
+        );
+    }
     result
         .meta
         .insert("key_columns".into(), json!(["bc", "level", "reinit"]));
@@ -456,7 +483,8 @@ impl super::Suite for TwoBallsShear {
     fn description(&self) -> &'static str {
         "two disks in shear (thesis §4.2.2, SPEC §4), do-nothing and periodic sides: per-disk area, roll-over, recovery"
     }
-    /// Nightly: level 3; quick: level 2.
+    /// Nightly: level 3 (six runs, measured 55–93 s each on a loaded 2-core machine);
+    /// quick: level 2 (about 3 s each).
     fn runs(&self, plan: &super::ReportPlan) -> Vec<super::SuiteOptions> {
         let l = if plan.is_quick() { 2 } else { 3 };
         vec![super::SuiteOptions::on(Levels { first: l, last: l }, plan)]
@@ -490,8 +518,19 @@ impl super::Suite for TwoBallsShear {
         )?;
         Ok(out)
     }
-    /// None yet: SPEC §4's set-up lets no roll-over happen (the disks end ±0.49 apart).
-    fn bounds(&self, _: &SuiteResult) -> Vec<crate::results::Bound> {
-        Vec::new()
+    /// Ours (fast brute force every 5 sub-steps with the global area correction) must run
+    /// do-nothing two-balls-shear to T = 10 with each disk's area within 1 % and the radius
+    /// deviation at the end below 2h. (No roll-over bound: SPEC §4's set-up lets none happen,
+    /// the disks end ±0.49 apart.)
+    fn bounds(&self, r: &SuiteResult) -> Vec<crate::results::Bound> {
+        use crate::results::Bound;
+        if !r.summary.contains_key("ours_t_reached") {
+            return Vec::new();
+        }
+        vec![
+            Bound::ceiling("ours_max_area_change_pct", 1.0),
+            Bound::ceiling("ours_radius_dev_end_h", 2.0),
+            Bound::floor("ours_t_reached", 10.0 - 1e-9),
+        ]
     }
 }
