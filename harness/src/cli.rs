@@ -14,7 +14,7 @@ use eulerfsi::time::scheme::TimeScheme;
 
 use crate::common::Levels;
 use crate::report::runner::{ReportRequest, COMMITTED};
-use crate::results::{failed_floors, text_table, SuiteResult};
+use crate::results::{failed_floors, SuiteResult};
 use crate::setups::unit_square::MeshKind;
 use crate::suites::lu_crosscheck;
 use crate::suites::{self, ElasticOptions, Profile, ReportPlan, SuiteOptions};
@@ -249,7 +249,7 @@ pub fn verify(args: &VerifyArgs) -> CliResult {
         );
     }
     let result = run_suite(args)?;
-    crate::output::print(&text_table(&result))?;
+    crate::output::print(&crate::report::render::terminal_text(&result))?;
     if let Some(path) = &args.json {
         let mut f = std::fs::File::create(path)
             .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
@@ -327,8 +327,9 @@ pub struct ReportArgs {
     #[arg(long = "with")]
     pub with: Vec<PathBuf>,
     /// Run nothing: re-render the report from the results stored in this directory (or
-    /// JSON file), merged with `--with`.
-    #[arg(long)]
+    /// JSON file), merged with `--with`; the derived results (speed against NGSolve) are
+    /// derived again. `--replot DIR` is the same.
+    #[arg(long, alias = "replot")]
     pub from: Option<PathBuf>,
     /// Run only these suites, comma-separated (default: all).
     #[arg(long, value_delimiter = ',')]
@@ -358,15 +359,18 @@ impl ReportArgs {
         }
         plan.solver = self.solver.clone();
         plan.verbose = self.verbose;
-        let mut notes = vec![
-            format!(
-                "Linear solver of the MMS suites: `{}`, one thread.",
-                self.solver
-            ),
-            format!("UMFPACK's BLAS: {}.", lu_crosscheck::blas_note()),
-        ];
-        if !lu_crosscheck::umfpack_built() {
-            notes.push("UMFPACK is not built in this binary: the LU cross-check shows faer alone (build with `--features umfpack`).".into());
+        let mut notes = vec![format!(
+            "Linear solver of the MMS suites: `{}`, one thread.",
+            self.solver
+        )];
+        if lu_crosscheck::umfpack_built() {
+            notes.push(format!("UMFPACK's BLAS: {}.", lu_crosscheck::blas_note()));
+        } else {
+            notes.push(
+                "UMFPACK is not built in this binary (build with `--features umfpack`): an LU \
+                 cross-check it runs times faer alone."
+                    .into(),
+            );
         }
         ReportRequest {
             out: self

@@ -12,7 +12,8 @@
 //! * an observed rate below its floor (`summary.<key>_floor`), which holds on every machine.
 //!
 //! Times are shown, never failed: the machines that run this are shared, and the same binary
-//! varies by ±25 % between runs. So a time is summarised by the median of its repeats, and the
+//! varies between runs by more than its repeats spread (the report states the spread it
+//! measured). So a time is summarised by the median of its repeats, and the
 //! change of the median is printed beside the spread (min…max of the repeats, relative to
 //! the median) of *both* runs: a change inside the spreads is noise.
 //!
@@ -559,6 +560,18 @@ impl Comparison {
         out
     }
 
+    /// The widest spread of the timing repeats in either run, `(lo, hi)` relative to the
+    /// median over every time of every row; `None` where no time has repeats.
+    pub fn measured_spread(&self) -> Option<(f64, f64)> {
+        self.suites
+            .iter()
+            .flat_map(|s| s.rows.iter().flat_map(|r| r.times.iter()))
+            .flat_map(|t| [t.base_spread, t.new_spread])
+            .flatten()
+            .filter(|(lo, hi)| lo.is_finite() && hi.is_finite())
+            .reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)))
+    }
+
     pub fn has_regression(&self) -> bool {
         !self.regressions().is_empty()
     }
@@ -586,14 +599,23 @@ impl Comparison {
         md.push_str(&format!(
             "\nErrors may grow by up to {} (values ≤ {} are round-off and ignored){}. \
              Times are medians of the repeats with their spread (min…max relative to the \
-             median); they are shown, never failed — shared machines vary by ±25 % between \
-             runs, so a change inside the spreads is noise.\n\n",
+             median); they are shown, never failed: {}, so a change inside the spreads is \
+             noise.\n\n",
             format::percent(tol.rel_error_increase).trim_start_matches('+'),
             format::sci(tol.abs_error_floor, 1),
             if tol.check_rate_floors {
                 "; observed rates must stay at or above their floors"
             } else {
                 ""
+            },
+            match self.measured_spread() {
+                Some((lo, hi)) => format!(
+                    "the repeats measured here spread from {:.0} % to +{:.0} % around their \
+                     medians (both runs, all times)",
+                    lo * 100.0,
+                    hi * 100.0
+                ),
+                None => "no time here has repeats, so no spread was measured".to_string(),
             }
         ));
         let list = |v: &[String]| {
@@ -874,6 +896,16 @@ mod tests {
         let md = c.to_markdown();
         assert!(md.contains("+100 %"), "{md}");
         assert!(md.contains("-10…+20 %"), "{md}");
+        // the sentence states the spread measured (baseline -10…+20 %), not a fixed figure
+        assert_eq!(
+            c.measured_spread()
+                .map(|(a, b)| ((a * 100.0).round(), (b * 100.0).round())),
+            Some((-10.0, 20.0))
+        );
+        assert!(
+            md.contains("spread from -10 % to +20 %") && !md.contains("±25"),
+            "{md}"
+        );
     }
 
     #[test]

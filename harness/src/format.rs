@@ -144,9 +144,83 @@ pub fn escape(s: &str) -> String {
     s.replace('|', "\\|").replace('\n', " ")
 }
 
+/// The cells of a Markdown table line, split at the `|` that are not escaped (`\\|`).
+fn cells(line: &str) -> Vec<String> {
+    let inner = line.trim().trim_start_matches('|');
+    let inner = inner.strip_suffix('|').unwrap_or(inner);
+    let mut out = vec![String::new()];
+    let mut chars = inner.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\\' if chars.peek() == Some(&'|') => {
+                out.last_mut().expect("non-empty").push_str("\\|");
+                chars.next();
+            }
+            '|' => out.push(String::new()),
+            c => out.last_mut().expect("non-empty").push(c),
+        }
+    }
+    out.into_iter().map(|c| c.trim().to_string()).collect()
+}
+
+/// Markdown text with every table's columns padded to a common width (in characters), for
+/// a terminal; the text between tables is left as it is. Still valid Markdown.
+pub fn align_tables(md: &str) -> String {
+    let mut out = String::new();
+    let lines: Vec<&str> = md.lines().collect();
+    let mut i = 0;
+    while i < lines.len() {
+        if !lines[i].starts_with('|') {
+            out.push_str(lines[i]);
+            out.push('\n');
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < lines.len() && lines[i].starts_with('|') {
+            i += 1;
+        }
+        let rows: Vec<Vec<String>> = lines[start..i].iter().map(|l| cells(l)).collect();
+        let is_rule = |r: &Vec<String>| {
+            r.iter()
+                .all(|c| !c.is_empty() && c.chars().all(|x| x == '-'))
+        };
+        let n = rows.iter().map(Vec::len).max().unwrap_or(0);
+        let mut width = vec![3; n];
+        for r in rows.iter().filter(|r| !is_rule(r)) {
+            for (k, c) in r.iter().enumerate() {
+                width[k] = width[k].max(c.chars().count());
+            }
+        }
+        for r in &rows {
+            let line: Vec<String> = (0..n)
+                .map(|k| {
+                    if is_rule(r) {
+                        "-".repeat(width[k])
+                    } else {
+                        let c = r.get(k).map_or("", String::as_str);
+                        format!("{c}{}", " ".repeat(width[k] - c.chars().count()))
+                    }
+                })
+                .collect();
+            out.push_str(&format!("| {} |\n", line.join(" | ")));
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tables_aligned_text_kept() {
+        let md = "# t\n\n| a | bb |\n|---|---|\n| 1.00e-03 | x\\|y |\n\ntext\n";
+        assert_eq!(
+            align_tables(md),
+            "# t\n\n| a        | bb   |\n| -------- | ---- |\n| 1.00e-03 | x\\|y |\n\ntext\n"
+        );
+    }
 
     #[test]
     fn scientific() {

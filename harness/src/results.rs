@@ -176,61 +176,6 @@ pub fn num(row: &Row, key: &str) -> Option<f64> {
     row.get(key).and_then(Value::as_f64)
 }
 
-/// A plain-text table of a suite's rows for the terminal (the report has the rich one).
-pub fn text_table(r: &SuiteResult) -> String {
-    let mut cols: Vec<String> = Vec::new();
-    for row in &r.rows {
-        for (k, v) in row {
-            if !k.ends_with("_samples") && !v.is_array() && !cols.contains(k) {
-                cols.push(k.clone());
-            }
-        }
-    }
-    let fmt = |v: Option<&Value>| match v {
-        Some(Value::Number(n)) if n.is_u64() || n.is_i64() => n.to_string(),
-        Some(Value::Number(n)) => format!("{:.3e}", n.as_f64().unwrap_or(f64::NAN)),
-        Some(Value::String(s)) => s.clone(),
-        Some(other) => other.to_string(),
-        None => "-".into(),
-    };
-    let cells: Vec<Vec<String>> = r
-        .rows
-        .iter()
-        .map(|row| cols.iter().map(|c| fmt(row.get(c))).collect())
-        .collect();
-    let widths: Vec<usize> = cols
-        .iter()
-        .enumerate()
-        .map(|(i, c)| {
-            cells
-                .iter()
-                .map(|r| r[i].len())
-                .chain([c.len()])
-                .max()
-                .unwrap_or(0)
-        })
-        .collect();
-    let mut s = format!("# {}\n", r.suite);
-    let line = |items: Vec<&str>| {
-        items
-            .iter()
-            .zip(&widths)
-            .map(|(t, w)| format!("{t:>w$}"))
-            .collect::<Vec<_>>()
-            .join("  ")
-    };
-    s += &line(cols.iter().map(|c| c.as_str()).collect());
-    s.push('\n');
-    for row in &cells {
-        s += &line(row.iter().map(|c| c.as_str()).collect());
-        s.push('\n');
-    }
-    for (k, v) in &r.summary {
-        s += &format!("{k} = {v}\n");
-    }
-    s
-}
-
 /// Summary entries that violate their floor (`<key>_floor`) or ceiling (`<key>_ceiling`).
 /// A bounded entry that is missing or not a number fails too: serde_json turns a NaN into
 /// `null`, so a NaN rate or error arrives here as a non-number and must not pass unseen.

@@ -1,7 +1,14 @@
-//! A scalar field on a regular grid as a heat map with a colour bar (the velocity
-//! magnitude around the DFG cylinder).
+//! A scalar field on a regular grid as a heat map with a titled colour bar (the velocity
+//! magnitude around the DFG cylinder), axes labelled, an obstacle drawn as its exact circle.
+//!
+//! The field is shown in [`BANDS`] colour bands (as a filled contour plot): neighbouring
+//! samples of a row in the same band become one rectangle, which keeps a finely sampled
+//! field a small SVG.
 
 use plotters::prelude::*;
+
+/// Colour bands of the map (and of the colour bar).
+pub const BANDS: usize = 24;
 
 /// A colour map from 0 (dark blue) over green to 1 (yellow) ("viridis"-like, 5 stops).
 fn colour_map(v: f64) -> RGBColor {
@@ -25,12 +32,48 @@ fn colour_map(v: f64) -> RGBColor {
     RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
 }
 
+/// The band of `v / vmax` (0 … BANDS − 1).
+fn band(v: f64, vmax: f64) -> usize {
+    ((v / vmax * BANDS as f64).floor().max(0.0) as usize).min(BANDS - 1)
+}
+
+/// The colour of band `b`: the map at the band's middle.
+fn band_colour(b: usize) -> RGBColor {
+    colour_map((b as f64 + 0.5) / BANDS as f64)
+}
+
+/// Runs of equal band in one row: (first, last, band), NaN samples left out.
+fn runs(row: &[f64], vmax: f64) -> Vec<(usize, usize, usize)> {
+    let mut out: Vec<(usize, usize, usize)> = Vec::new();
+    for (i, v) in row.iter().enumerate() {
+        if !v.is_finite() {
+            continue;
+        }
+        let b = band(*v, vmax);
+        match out.last_mut() {
+            Some(last) if last.2 == b && last.1 + 1 == i => last.1 = i,
+            _ => out.push((i, i, b)),
+        }
+    }
+    out
+}
+
+/// What a heat map shows: the field's name (title of the colour bar, e.g. `|u_h|`), a
+/// caption, the axis names, and obstacles as (centre, radius) circles drawn exactly.
+#[derive(Debug, Clone)]
+pub struct HeatMap<'a> {
+    pub name: &'a str,
+    pub caption: String,
+    pub x_label: &'a str,
+    pub y_label: &'a str,
+    pub circles: Vec<([f64; 2], f64)>,
+}
+
 /// The heat map of a non-negative field on the regular grid `x` × `y` with `nx` × `ny`
-/// points, `values` row-major with y outer (NaN: outside the domain, drawn white), captioned
-/// `<name> (<what>, max …)`. `None` for a grid of the wrong size or a field that is zero.
+/// points, `values` row-major with y outer (NaN: outside the domain, drawn white). `None`
+/// for a grid of the wrong size or a field that is zero.
 pub fn magnitude_svg(
-    name: &str,
-    what: &str,
+    map: &HeatMap,
     x: &[f64],
     y: &[f64],
     (nx, ny): (usize, usize),
@@ -52,53 +95,73 @@ pub fn magnitude_svg(
         (x[1] - x[0]) / (nx - 1) as f64,
         (y[1] - y[0]) / (ny - 1) as f64,
     );
-    let width = 760u32;
-    let height = ((width - 140) as f64 * (y[1] - y[0]) / (x[1] - x[0])) as u32 + 90;
+    let width = 820u32;
+    let bar_w = 110u32;
+    let height = ((width - bar_w - 70) as f64 * (y[1] - y[0]) / (x[1] - x[0])) as u32 + 110;
     let mut svg = String::new();
+    let mut circles_px = Vec::new();
     {
         let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
         root.fill(&WHITE).ok()?;
-        let (main, bar) = root.split_horizontally(width - 70);
+        let (main, bar) = root.split_horizontally(width - bar_w);
         let mut chart = ChartBuilder::on(&main)
             .caption(
-                format!("{name} ({what}, max {vmax:.3})"),
+                format!("{} (max {vmax:.3})", map.caption),
                 ("sans-serif", 16),
             )
             .margin(8)
-            .x_label_area_size(30)
-            .y_label_area_size(44)
+            .x_label_area_size(44)
+            .y_label_area_size(58)
             .build_cartesian_2d(x[0]..x[1], y[0]..y[1])
             .ok()?;
         chart
             .configure_mesh()
             .disable_mesh()
+            .x_desc(map.x_label)
+            .y_desc(map.y_label)
             .label_style(("sans-serif", 12))
+            .axis_desc_style(("sans-serif", 14))
             .draw()
             .ok()?;
         chart
             .draw_series((0..ny).flat_map(|j| {
-                (0..nx).filter_map(move |i| {
-                    let val = values[j * nx + i];
-                    val.is_finite().then(|| {
-                        let (cx, cy) = (x[0] + i as f64 * dx, y[0] + j as f64 * dy);
+                runs(&values[j * nx..(j + 1) * nx], vmax)
+                    .into_iter()
+                    .map(move |(i0, i1, b)| {
+                        let cy = y[0] + j as f64 * dy;
+                        // sample i covers [x_i − dx/2, x_i + dx/2], clipped to the domain
+                        let xa = (x[0] + (i0 as f64 - 0.5) * dx).max(x[0]);
+                        let xb = (x[0] + (i1 as f64 + 0.5) * dx).min(x[1]);
                         Rectangle::new(
                             [
-                                (cx - 0.5 * dx, cy - 0.5 * dy),
-                                (cx + 0.5 * dx, cy + 0.5 * dy),
+                                (xa, (cy - 0.5 * dy).max(y[0])),
+                                (xb, (cy + 0.5 * dy).min(y[1])),
                             ],
-                            colour_map(val / vmax).filled(),
+                            band_colour(b).filled(),
                         )
                     })
-                })
             }))
             .ok()?;
-        // colour bar
+        let (px, py) = chart.plotting_area().get_pixel_range();
+        let sx = (px.end - px.start) as f64 / (x[1] - x[0]);
+        let sy = (py.end - py.start) as f64 / (y[1] - y[0]);
+        for &([cx, cy], r) in &map.circles {
+            circles_px.push((
+                px.start as f64 + (cx - x[0]) * sx,
+                py.end as f64 - (cy - y[0]) * sy,
+                r * sx,
+                r * sy,
+            ));
+        }
+        // colour bar, in the same bands, titled with the field's name
         let mut cb = ChartBuilder::on(&bar)
-            .margin_top(34)
-            .margin_bottom(38)
-            .margin_right(30)
+            .caption(map.name, ("sans-serif", 14))
+            .margin_top(14)
+            .margin_bottom(52)
+            .margin_right(50)
+            .margin_left(8)
             .y_label_area_size(0)
-            .right_y_label_area_size(34)
+            .right_y_label_area_size(40)
             .build_cartesian_2d(0.0..1.0, 0.0..vmax)
             .ok()?;
         cb.configure_mesh()
@@ -107,16 +170,64 @@ pub fn magnitude_svg(
             .label_style(("sans-serif", 11))
             .draw()
             .ok()?;
-        let steps = 64;
-        cb.draw_series((0..steps).map(|k| {
-            let (a, b) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
-            Rectangle::new(
-                [(0.0, a * vmax), (1.0, b * vmax)],
-                colour_map(0.5 * (a + b)).filled(),
-            )
+        cb.draw_series((0..BANDS).map(|k| {
+            let (a, b) = (k as f64 / BANDS as f64, (k + 1) as f64 / BANDS as f64);
+            Rectangle::new([(0.0, a * vmax), (1.0, b * vmax)], band_colour(k).filled())
         }))
         .ok()?;
         root.present().ok()?;
     }
+    // the obstacles as exact ellipses in pixels (plotters would round the radius)
+    for (cx, cy, rx, ry) in circles_px {
+        let e = format!(
+            "<ellipse cx=\"{cx:.2}\" cy=\"{cy:.2}\" rx=\"{rx:.2}\" ry=\"{ry:.2}\" fill=\"#FFFFFF\" \
+             stroke=\"#505050\" stroke-width=\"1.2\"/>\n"
+        );
+        let i = svg.rfind("</svg>").unwrap_or(svg.len());
+        svg.insert_str(i, &e);
+    }
     Some(svg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_merge_equal_bands_and_skip_nan() {
+        let row = [0.0, 0.01, 0.5, 0.51, f64::NAN, 0.52, 1.0];
+        assert_eq!(
+            runs(&row, 1.0),
+            vec![(0, 1, 0), (2, 3, 12), (5, 5, 12), (6, 6, 23)]
+        );
+    }
+
+    #[test]
+    fn labelled_axes_colour_bar_title_and_circle() {
+        let (nx, ny) = (71, 41);
+        let mut v = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                let (x, y) = (0.7 * i as f64 / 70.0, 0.41 * j as f64 / 40.0);
+                let r = ((x - 0.2f64).powi(2) + (y - 0.2f64).powi(2)).sqrt();
+                v.push(if r < 0.05 { f64::NAN } else { y * (0.41 - y) });
+            }
+        }
+        let map = HeatMap {
+            name: "|u_h|",
+            caption: "velocity".into(),
+            x_label: "x",
+            y_label: "y",
+            circles: vec![([0.2, 0.2], 0.05)],
+        };
+        let svg = magnitude_svg(&map, &[0.0, 0.7], &[0.0, 0.41], (nx, ny), &v).unwrap();
+        assert!(svg.contains("\n|u_h|\n"), "colour bar title");
+        assert!(
+            svg.contains("\nx\n") && svg.contains("\ny\n"),
+            "axis labels"
+        );
+        assert_eq!(svg.matches("<ellipse").count(), 1);
+        // merged runs: far fewer rectangles than samples
+        assert!(svg.matches("<rect").count() < nx * ny / 4);
+    }
 }

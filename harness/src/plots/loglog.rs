@@ -1,10 +1,17 @@
 //! The two log–log plots of a convergence suite:
 //!
 //! * error against h, one line per error column and group, with the theoretical slopes of
-//!   `meta.expected_slopes` as dashed lines anchored at the finest point — a rate that is
-//!   off shows as a line that is not parallel to its reference;
-//! * error against CPU time (the sum of the time columns): accuracy against cost on one
-//!   chart, which is what decides between two discretisations or solvers.
+//!   `meta.expected_slopes` as grey dashed lines beneath the data, a third of a decade below
+//!   the finest point and labelled at their coarse end — a rate that is off shows as a line
+//!   that is not parallel to its reference; percentages (`*_pct`) and absolute errors on
+//!   separate charts of one figure;
+//! * error against one measured time of the row (`wall_s`, else `total_s`; never a sum: the
+//!   time columns overlap), named on the axis: accuracy against cost on one chart, which is
+//!   what decides between two discretisations or solvers.
+//!
+//! Legends stand in their own column right of the charts, never over the data; every
+//! series has its own (colour, marker) pair; log axes are labelled at every decade (and at
+//! 2 and 5 times it on short ranges), with the other multiples as light grid lines.
 //!
 //! Non-positive or non-finite values cannot be placed on a log axis and are skipped; a
 //! suite with no drawable point still gets a (labelled, empty) chart.
@@ -14,43 +21,66 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::{save, PlotFile, PALETTE, SIZE};
+use super::{
+    draw_legend, draw_marker, legend_width, log_tick_label, log_ticks, save, series_style,
+    LegendEntry, LegendKind, Marker, PlotFile, MARKERS, PALETTE, REFERENCE_GREY,
+};
 use crate::conventions::median_time;
 use crate::convergence::groups;
 use crate::results::{num, Row, SuiteResult};
 
-#[derive(Debug, Clone, Copy)]
-enum Marker {
-    Circle,
-    Triangle,
-    Square,
-    Cross,
-}
-
-const MARKERS: [Marker; 4] = [
-    Marker::Circle,
-    Marker::Triangle,
-    Marker::Square,
-    Marker::Cross,
-];
-
+/// One series of a chart; `marker: None` is a reference slope (grey, dashed, beneath the
+/// data).
 #[derive(Debug, Clone)]
 struct Line {
     label: String,
     color: RGBColor,
-    /// `None` draws a dashed line without markers (reference slopes).
     marker: Option<Marker>,
     points: Vec<(f64, f64)>,
+}
+
+/// The lines of one log–log chart and its y label.
+#[derive(Debug, Clone)]
+struct Panel {
+    y_label: String,
+    lines: Vec<Line>,
 }
 
 fn drawable(p: &(f64, f64)) -> bool {
     p.0.is_finite() && p.1.is_finite() && p.0 > 0.0 && p.1 > 0.0
 }
 
-/// The series of a suite as (label, colour, marker, rows) for each group × error column.
-fn series_rows(result: &SuiteResult) -> Vec<(String, usize, usize, String, Vec<&Row>)> {
-    let errors = result.error_columns();
+/// Whether an error column is a percentage (`*_pct`): those and absolute errors are never
+/// put on one axis.
+fn is_percent(column: &str) -> bool {
+    column.ends_with("_pct")
+}
+
+/// The error columns split by unit: (y label, columns), percentages apart from absolute
+/// errors, one entry when all share a unit.
+fn error_panels(errors: &[String]) -> Vec<(String, Vec<String>)> {
+    let (pct, abs): (Vec<String>, Vec<String>) =
+        errors.iter().cloned().partition(|e| is_percent(e));
+    match (pct.is_empty(), abs.is_empty()) {
+        (false, false) => vec![
+            ("error [%]".to_string(), pct),
+            ("error (absolute)".to_string(), abs),
+        ],
+        (false, true) => vec![("error [%]".to_string(), pct)],
+        _ => vec![("error".to_string(), abs)],
+    }
+}
+
+/// The series of `errors` as (label, colour, marker, column, rows), one per group × error
+/// column. With up to ten columns and seven groups the colour names the column and the
+/// marker the group (one group: the marker follows the column too); beyond, every series
+/// gets its own (colour, marker) pair of [`series_style`]. No two series look alike.
+fn series_rows<'a>(
+    result: &'a SuiteResult,
+    errors: &[String],
+) -> Vec<(String, RGBColor, Marker, String, Vec<&'a Row>)> {
     let gs = groups(result);
+    let semantic = errors.len() <= PALETTE.len() && gs.len() <= MARKERS.len();
     let mut out = Vec::new();
     for (gi, g) in gs.iter().enumerate() {
         for (ci, err) in errors.iter().enumerate() {
@@ -58,40 +88,65 @@ fn series_rows(result: &SuiteResult) -> Vec<(String, usize, usize, String, Vec<&
                 Some(name) => format!("{err} ({name})"),
                 None => err.clone(),
             };
-            // Colour by error column; with a single error column, by group instead.
-            let colour = if errors.len() > 1 { ci } else { gi };
-            out.push((label, colour, gi, err.clone(), g.rows.clone()));
+            let (color, marker) = if !semantic {
+                series_style(gi * errors.len() + ci)
+            } else if errors.len() == 1 {
+                (PALETTE[gi], MARKERS[gi])
+            } else if gs.len() == 1 {
+                (PALETTE[ci], MARKERS[ci % MARKERS.len()])
+            } else {
+                (PALETTE[ci], MARKERS[gi])
+            };
+            out.push((label, color, marker, err.clone(), g.rows.clone()));
         }
     }
     out
 }
 
-/// The log–log plot of every error column against `meta.h_column`, with reference slopes.
-/// `None` if the suite has no h column or no error columns.
+/// The log–log plot of every error column against `meta.h_column`, with reference slopes;
+/// percentages and absolute errors on separate charts stacked in one figure. `None` if the
+/// suite has no h column or no error columns.
 pub fn error_vs_h_svg(result: &SuiteResult) -> Option<String> {
     let h = result.h_column()?;
-    let errors = result.error_columns();
-    if errors.is_empty() {
+    let all_errors = result.error_columns();
+    if all_errors.is_empty() {
         return None;
     }
-    let mut lines = Vec::new();
-    let mut ref_lines = Vec::new();
-    for (label, colour, gi, err, rows) in series_rows(result) {
-        let points: Vec<(f64, f64)> = rows
-            .iter()
-            .filter_map(|r| Some((num(r, &h)?, num(r, &err)?)))
-            .filter(drawable)
-            .collect();
-        lines.push(Line {
-            label,
-            color: PALETTE[colour % PALETTE.len()],
-            marker: Some(MARKERS[gi % MARKERS.len()]),
-            points,
+    let mut panels = Vec::new();
+    for (y_label, errors) in error_panels(&all_errors) {
+        let mut lines = Vec::new();
+        for (label, color, marker, err, rows) in series_rows(result, &errors) {
+            let points: Vec<(f64, f64)> = rows
+                .iter()
+                .filter_map(|r| Some((num(r, &h)?, num(r, &err)?)))
+                .filter(drawable)
+                .collect();
+            lines.push(Line {
+                label,
+                color,
+                marker: Some(marker),
+                points,
+            });
+        }
+        let refs = reference_slopes(result, &h, &errors, &lines);
+        // references first: drawn beneath the data, listed after it in the legend
+        let mut all = refs;
+        all.extend(lines);
+        panels.push(Panel {
+            y_label,
+            lines: all,
         });
     }
-    // Reference slopes, anchored at the finest point of their series: per group where
-    // `expected_slopes` has `<err>_<group>`, else `<err>` once, on the first group with data.
+    let title = format!("{}: error against {h}", result.title());
+    // plotters fails only on a bad backend state; such a plot is left out, not fatal.
+    render(&title, &h, &panels).ok()
+}
+
+/// Reference slopes, anchored at the finest point of their series: per group where
+/// `expected_slopes` has `<err>_<group>`, else `<err>` once, on the first group with data.
+fn reference_slopes(result: &SuiteResult, h: &str, errors: &[String], lines: &[Line]) -> Vec<Line> {
     let gs = groups(result);
+    let mut out = Vec::new();
     for (ci, err) in errors.iter().enumerate() {
         let mut generic_done = false;
         for (gi, g) in gs.iter().enumerate() {
@@ -122,13 +177,6 @@ pub fn error_vs_h_svg(result: &SuiteResult) -> Option<String> {
                 continue; // a single level: no direction to draw a slope along
             }
             generic_done |= specific.is_none();
-            let color = if errors.len() > 1 {
-                PALETTE[ci % PALETTE.len()]
-            } else if specific.is_some() {
-                series.color
-            } else {
-                BLACK
-            };
             let mut label = format!("{h}^{}", slope_text(slope));
             let what: Vec<&str> = [
                 (errors.len() > 1).then_some(err.as_str()),
@@ -140,56 +188,75 @@ pub fn error_vs_h_svg(result: &SuiteResult) -> Option<String> {
             if !what.is_empty() {
                 label = format!("{label} ({})", what.join(", "));
             }
-            ref_lines.push(Line {
+            // a third of a decade below the finest point, so that it does not hide the data
+            let shift = 10f64.powf(-1.0 / 3.0);
+            out.push(Line {
                 label,
-                color,
+                color: REFERENCE_GREY,
                 marker: None,
-                points: vec![(hc, ef * (hc / hf).powf(slope)), (hf, ef)],
+                points: vec![(hc, shift * ef * (hc / hf).powf(slope)), (hf, shift * ef)],
             });
         }
     }
-    lines.extend(ref_lines);
-    let title = format!("{}: error against {h}", result.title());
-    // plotters fails only on a bad backend state; such a plot is left out, not fatal.
-    render(&title, &h, "error", &lines, SeriesLabelPosition::UpperLeft).ok()
+    out
 }
 
-/// The log–log plot of every error column against the CPU time of the row (the sum of the
-/// time columns present in it). `None` if the suite has no h column, no error columns or no
-/// time columns.
+/// The one measured time an error-against-cost chart is drawn against, with what it
+/// measures: `wall_s` (the whole run of the row) where the suite has it, else `total_s`
+/// (the whole level), else the first declared time column. Never a sum: the time columns
+/// of a row overlap (`wall_s` contains assembly, factorisation and solves).
+pub fn cost_column(result: &SuiteResult) -> Option<(String, &'static str)> {
+    let times = result.time_columns();
+    let present = |c: &str| result.rows.iter().any(|r| r.contains_key(c));
+    for (c, what) in [
+        ("wall_s", "wall-clock time of the whole run"),
+        ("total_s", "wall-clock time of the whole level"),
+    ] {
+        if present(c) {
+            return Some((c.to_string(), what));
+        }
+    }
+    times
+        .into_iter()
+        .find(|c| present(c))
+        .map(|c| (c, "measured time"))
+}
+
+/// The log–log plot of every error column against one measured time of the row
+/// ([`cost_column`]), named on the axis. `None` if the suite has no h column, no error
+/// columns or no time columns.
 pub fn error_vs_time_svg(result: &SuiteResult) -> Option<String> {
     result.h_column()?;
-    let times = result.time_columns();
-    if times.is_empty() || result.error_columns().is_empty() {
+    let all_errors = result.error_columns();
+    if result.time_columns().is_empty() || all_errors.is_empty() {
         return None;
     }
-    let cpu = |r: &Row| -> Option<f64> {
-        let ts: Vec<f64> = times.iter().filter_map(|t| median_time(r, t)).collect();
-        (!ts.is_empty()).then(|| ts.iter().sum())
-    };
-    let lines: Vec<Line> = series_rows(result)
+    let (column, what) = cost_column(result).unwrap_or_else(|| {
+        let first = result.time_columns().remove(0);
+        (first, "measured time")
+    });
+    let panels: Vec<Panel> = error_panels(&all_errors)
         .into_iter()
-        .map(|(label, colour, gi, err, rows)| Line {
-            label,
-            color: PALETTE[colour % PALETTE.len()],
-            marker: Some(MARKERS[gi % MARKERS.len()]),
-            points: rows
-                .iter()
-                .filter_map(|r| Some((cpu(r)?, num(r, &err)?)))
-                .filter(drawable)
+        .map(|(y_label, errors)| Panel {
+            y_label,
+            lines: series_rows(result, &errors)
+                .into_iter()
+                .map(|(label, color, marker, err, rows)| Line {
+                    label,
+                    color,
+                    marker: Some(marker),
+                    points: rows
+                        .iter()
+                        .filter_map(|r| Some((median_time(r, &column)?, num(r, &err)?)))
+                        .filter(drawable)
+                        .collect(),
+                })
                 .collect(),
         })
         .collect();
-    let x_label = format!("CPU time [s] ({})", times.join(" + "));
+    let x_label = format!("{column} [s]: {what}");
     let title = format!("{}: accuracy against cost", result.title());
-    render(
-        &title,
-        &x_label,
-        "error",
-        &lines,
-        SeriesLabelPosition::UpperRight,
-    )
-    .ok()
+    render(&title, &x_label, &panels).ok()
 }
 
 /// Writes `<stem>-error-h.svg` and `<stem>-error-time.svg` (those that apply) into `dir`.
@@ -207,11 +274,12 @@ pub fn convergence_plots(
         format!("{}: error against {h}", result.title()),
         &mut out,
     )?;
+    let time = cost_column(result).map_or("CPU time".to_string(), |(c, _)| format!("`{c}`"));
     save(
         dir,
         format!("{stem}-error-time.svg"),
         error_vs_time_svg(result),
-        format!("{}: error against CPU time", result.title()),
+        format!("{}: error against {time}", result.title()),
         &mut out,
     )?;
     Ok(out)
@@ -241,178 +309,142 @@ fn log_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     }
 }
 
-/// Tick labels on a log axis: only at 1, 2 and 5 times a power of ten (`1e-4`, `2e-4`,
-/// `0.05`, `1`, `20`), so that labels never crowd; the other grid lines stay unlabelled.
-fn tick(v: f64) -> String {
-    if v <= 0.0 || !v.is_finite() {
-        return String::new();
-    }
-    let e = v.log10().floor();
-    let m = v / 10f64.powf(e);
-    let (m, e) = if (m - 10.0).abs() < 1e-6 {
-        (1.0, e + 1.0)
-    } else {
-        (m, e)
-    };
-    if (m - m.round()).abs() > 1e-6 || ![1.0, 2.0, 5.0].contains(&m.round()) {
-        return String::new();
-    }
-    let v = m.round() * 10f64.powf(e);
-    if (-2.0..=3.0).contains(&e) {
-        let s = format!("{v:.2}");
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        format!("{}e{}", m.round(), e)
-    }
+/// Width of the chart part of a figure; the legend gets its own column to the right.
+const CHART_WIDTH: u32 = 600;
+/// Height of one chart of a figure.
+const PANEL_HEIGHT: u32 = 440;
+
+/// The legend entries of `lines`, data first, then the references.
+fn legend_entries(lines: &[Line]) -> Vec<LegendEntry> {
+    let drawn = lines.iter().filter(|l| !l.points.is_empty());
+    let (refs, data): (Vec<&Line>, Vec<&Line>) = drawn.partition(|l| l.marker.is_none());
+    data.into_iter()
+        .chain(refs)
+        .map(|l| LegendEntry {
+            label: l.label.clone(),
+            color: l.color,
+            kind: match l.marker {
+                Some(m) => LegendKind::Line(Some(m)),
+                None => LegendKind::Dashed,
+            },
+        })
+        .collect()
 }
 
-fn render(
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    lines: &[Line],
-    legend: SeriesLabelPosition,
-) -> Result<String, String> {
-    let all: Vec<(f64, f64)> = lines
+fn render(title: &str, x_label: &str, panels: &[Panel]) -> Result<String, String> {
+    let entries: Vec<Vec<LegendEntry>> = panels.iter().map(|p| legend_entries(&p.lines)).collect();
+    let legend_w = entries
         .iter()
-        .flat_map(|l| l.points.iter().copied())
-        .collect();
-    let (x0, x1) = log_range(all.iter().map(|p| p.0));
-    let (y0, y1) = log_range(all.iter().map(|p| p.1));
+        .map(|e| legend_width(e))
+        .max()
+        .unwrap_or(0)
+        .max(60);
+    let title_h = 36;
+    let n = panels.len().max(1) as u32;
+    let size = (CHART_WIDTH + legend_w, title_h + n * PANEL_HEIGHT);
+    // one x range for all panels, so that they line up
+    let (x0, x1) = log_range(
+        panels
+            .iter()
+            .flat_map(|p| p.lines.iter().flat_map(|l| l.points.iter().map(|q| q.0))),
+    );
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(48)
-            .y_label_area_size(64)
-            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+        let (head, body) = root.split_vertically(title_h);
+        head.titled(title, ("sans-serif", 18))
             .map_err(|e| e.to_string())?;
-        chart
-            .configure_mesh()
-            .x_desc(x_label)
-            .y_desc(y_label)
-            .x_label_formatter(&|v| tick(*v))
-            .y_label_formatter(&|v| tick(*v))
-            .label_style(("sans-serif", 13))
-            .axis_desc_style(("sans-serif", 15))
-            .bold_line_style(RGBColor(225, 225, 225))
-            .max_light_lines(0)
-            .draw()
-            .map_err(|e| e.to_string())?;
-        if all.is_empty() {
-            let style = ("sans-serif", 16).into_font().color(&RED);
-            root.draw(&Text::new(
-                "no drawable data (missing, zero or NaN values)",
-                (SIZE.0 as i32 / 2 - 170, SIZE.1 as i32 / 2),
-                style,
-            ))
-            .map_err(|e| e.to_string())?;
-        }
-        let mut any_label = false;
-        for line in lines.iter().filter(|l| !l.points.is_empty()) {
-            let color = line.color;
-            any_label = true;
-            match line.marker {
-                None => {
-                    chart
-                        .draw_series(DashedLineSeries::new(
-                            line.points.iter().copied(),
-                            8,
-                            5,
-                            color.stroke_width(1),
-                        ))
-                        .map_err(|e| e.to_string())?
-                        .label(line.label.clone())
-                        .legend(move |(x, y)| {
-                            EmptyElement::at((x, y))
-                                + PathElement::new(vec![(0, 0), (8, 0)], color.stroke_width(1))
-                                + PathElement::new(vec![(12, 0), (20, 0)], color.stroke_width(1))
-                        });
-                }
-                Some(marker) => {
-                    let series = chart
-                        .draw_series(LineSeries::new(
-                            line.points.iter().copied(),
-                            color.stroke_width(2),
-                        ))
-                        .map_err(|e| e.to_string())?
-                        .label(line.label.clone());
-                    let stroke = color.stroke_width(2);
-                    let fill = color.filled();
-                    let bar = move |(x, y): (i32, i32)| {
-                        EmptyElement::at((x, y)) + PathElement::new(vec![(0, 0), (20, 0)], stroke)
-                    };
-                    match marker {
-                        Marker::Circle => {
-                            series.legend(move |p| bar(p) + Circle::new((10, 0), 4, fill));
-                        }
-                        Marker::Triangle => {
-                            series.legend(move |p| bar(p) + TriangleMarker::new((10, 0), 5, fill));
-                        }
-                        Marker::Square => {
-                            series
-                                .legend(move |p| bar(p) + Rectangle::new([(6, -4), (14, 4)], fill));
-                        }
-                        Marker::Cross => {
-                            series.legend(move |p| bar(p) + Cross::new((10, 0), 4, stroke));
-                        }
-                    }
-                    draw_markers(&mut chart, &line.points, marker, color)?;
-                }
-            }
-        }
-        if any_label {
+        let areas = body.split_evenly((panels.len().max(1), 1));
+        for ((panel, area), entries) in panels.iter().zip(&areas).zip(&entries) {
+            let (chart_area, legend_area) = area.split_horizontally(CHART_WIDTH);
+            let (y0, y1) = log_range(
+                panel
+                    .lines
+                    .iter()
+                    .flat_map(|l| l.points.iter().map(|q| q.1)),
+            );
+            let (xm, xl) = log_ticks(x0, x1);
+            let (ym, yl) = log_ticks(y0, y1);
+            let mut chart = ChartBuilder::on(&chart_area)
+                .margin(12)
+                .x_label_area_size(48)
+                .y_label_area_size(64)
+                .build_cartesian_2d(
+                    (x0..x1)
+                        .log_scale()
+                        .with_key_points(xm)
+                        .with_light_points(xl),
+                    (y0..y1)
+                        .log_scale()
+                        .with_key_points(ym)
+                        .with_light_points(yl),
+                )
+                .map_err(|e| e.to_string())?;
             chart
-                .configure_series_labels()
-                .position(legend)
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(160, 160, 160))
-                .label_font(("sans-serif", 13))
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(panel.y_label.as_str())
+                .x_label_formatter(&|v| log_tick_label(*v))
+                .y_label_formatter(&|v| log_tick_label(*v))
+                .label_style(("sans-serif", 13))
+                .axis_desc_style(("sans-serif", 15))
+                .bold_line_style(RGBColor(215, 215, 215))
+                .light_line_style(RGBColor(242, 242, 242))
+                .max_light_lines(9)
                 .draw()
                 .map_err(|e| e.to_string())?;
+            if panel.lines.iter().all(|l| l.points.is_empty()) {
+                let style = ("sans-serif", 16).into_font().color(&RED);
+                chart_area
+                    .draw(&Text::new(
+                        "no drawable data (missing, zero or NaN values)",
+                        (CHART_WIDTH as i32 / 2 - 170, PANEL_HEIGHT as i32 / 2),
+                        style,
+                    ))
+                    .map_err(|e| e.to_string())?;
+            }
+            // references beneath the data, labelled at their coarse end
+            for line in panel.lines.iter().filter(|l| l.marker.is_none()) {
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        line.points.iter().copied(),
+                        8,
+                        5,
+                        line.color.stroke_width(1),
+                    ))
+                    .map_err(|e| e.to_string())?;
+                if let Some(&p) = line.points.iter().max_by(|a, b| a.0.total_cmp(&b.0)) {
+                    let (px, py) = chart.backend_coord(&p);
+                    let short = line.label.split(' ').next().unwrap_or("");
+                    root.draw(&Text::new(
+                        short.to_string(),
+                        (px + 4, py + 2),
+                        ("sans-serif", 11).into_font().color(&REFERENCE_GREY),
+                    ))
+                    .map_err(|e| e.to_string())?;
+                }
+            }
+            for line in panel.lines.iter().filter(|l| l.marker.is_some()) {
+                chart
+                    .draw_series(LineSeries::new(
+                        line.points.iter().copied(),
+                        line.color.stroke_width(2),
+                    ))
+                    .map_err(|e| e.to_string())?;
+            }
+            for line in &panel.lines {
+                if let Some(m) = line.marker {
+                    for p in &line.points {
+                        draw_marker(&root, chart.backend_coord(p), m, line.color, 4)?;
+                    }
+                }
+            }
+            draw_legend(&legend_area, entries, 24)?;
         }
         root.present().map_err(|e| e.to_string())?;
     }
     Ok(svg)
-}
-
-fn draw_markers<DB, CT>(
-    chart: &mut ChartContext<'_, DB, CT>,
-    points: &[(f64, f64)],
-    marker: Marker,
-    color: RGBColor,
-) -> Result<(), String>
-where
-    DB: DrawingBackend,
-    CT: CoordTranslate<From = (f64, f64)>,
-{
-    let style = color.filled();
-    let r = match marker {
-        Marker::Circle => chart
-            .draw_series(points.iter().map(|&p| Circle::new(p, 4, style)))
-            .map(|_| ()),
-        Marker::Triangle => chart
-            .draw_series(points.iter().map(|&p| TriangleMarker::new(p, 5, style)))
-            .map(|_| ()),
-        Marker::Square => chart
-            .draw_series(
-                points
-                    .iter()
-                    .map(|&p| EmptyElement::at(p) + Rectangle::new([(-4, -4), (4, 4)], style)),
-            )
-            .map(|_| ()),
-        Marker::Cross => chart
-            .draw_series(
-                points
-                    .iter()
-                    .map(|&p| Cross::new(p, 4, color.stroke_width(2))),
-            )
-            .map(|_| ()),
-    };
-    r.map_err(|e| e.to_string())
 }
 
 #[cfg(test)]
@@ -451,7 +483,7 @@ mod tests {
         let a = error_vs_h_svg(&r).unwrap();
         assert!(a.contains("<svg") && a.contains("u_l2 (uniform)") && a.contains("h^3 (u_l2)"));
         let b = error_vs_time_svg(&r).unwrap();
-        assert!(b.contains("<svg") && b.contains("CPU time"));
+        assert!(b.contains("<svg") && b.contains("assemble_s [s]"));
     }
 
     #[test]
@@ -497,15 +529,150 @@ mod tests {
         assert!(error_vs_h_svg(&r).is_none());
     }
 
+    /// The x value of every marker circle, by colour, in an SVG written by plotters.
+    fn circles(svg: &str) -> Vec<(f64, String)> {
+        svg.lines()
+            .filter(|l| l.contains("<circle"))
+            .filter_map(|l| {
+                let attr = |name: &str| {
+                    let k = l.find(&format!("{name}=\""))? + name.len() + 2;
+                    Some(l[k..].split('"').next()?.to_string())
+                };
+                Some((attr("cx")?.parse().ok()?, attr("fill")?))
+            })
+            .collect()
+    }
+
+    /// (x, text) of every `<text>` element of an SVG written by plotters.
+    fn texts(svg: &str) -> Vec<(f64, String)> {
+        let mut out = Vec::new();
+        let mut rest = svg;
+        while let Some(i) = rest.find("<text") {
+            let tail = &rest[i..];
+            let x = tail
+                .split("x=\"")
+                .nth(1)
+                .and_then(|t| t.split('"').next())
+                .and_then(|t| t.parse().ok())
+                .unwrap_or(f64::NAN);
+            let body_start = tail.find('>').unwrap() + 1;
+            let body_end = tail.find("</text>").unwrap();
+            out.push((x, tail[body_start..body_end].trim().to_string()));
+            rest = &tail[body_end..];
+        }
+        out
+    }
+
     #[test]
-    fn ticks() {
-        assert_eq!(tick(0.001), "1e-3");
-        assert_eq!(tick(0.002), "2e-3");
-        assert_eq!(tick(0.003), "");
-        assert_eq!(tick(0.05), "0.05");
-        assert_eq!(tick(0.1), "0.1");
-        assert_eq!(tick(0.09999999999), "0.1");
-        assert_eq!(tick(1e-7), "1e-7");
-        assert_eq!(tick(200.0), "200");
+    fn error_against_time_uses_wall_time_alone() {
+        let mut r = SuiteResult::new("area-table");
+        r.meta = json!({
+            "key_columns": ["level"], "error_columns": ["err_pct"], "h_column": "h",
+            "time_columns": ["wall_s", "assemble_s", "factor_s", "solve_s"]
+        })
+        .as_object()
+        .unwrap()
+        .clone();
+        // wall 10 s contains the other three; their sum with wall would be 20 s
+        for (l, wall) in [(3, 1.0), (4, 10.0)] {
+            let row = json!({"level": l, "h": 0.5f64.powi(l), "err_pct": 0.1 / l as f64,
+                "wall_s": wall, "assemble_s": 0.2 * wall, "factor_s": 0.5 * wall,
+                "solve_s": 0.3 * wall});
+            r.rows.push(row.as_object().unwrap().clone());
+        }
+        assert_eq!(cost_column(&r).map(|c| c.0), Some("wall_s".to_string()));
+        let svg = error_vs_time_svg(&r).unwrap();
+        assert!(svg.contains("wall_s [s]"), "the axis names the time");
+        assert!(!svg.contains("assemble_s"), "no sum of overlapping times");
+        // the two points are one decade apart on x, as the wall times are (10 s / 1 s);
+        // with the sums (2 s, 20 s) too, so check the axis range instead: its first
+        // labelled decade is 1, which a sum (starting at 2 s) would have left out
+        // the data's two markers (the legend's is right of the chart)
+        let xs: Vec<f64> = circles(&svg)
+            .iter()
+            .map(|c| c.0)
+            .filter(|x| *x < CHART_WIDTH as f64)
+            .collect();
+        assert_eq!(xs.len(), 2);
+        let labels: Vec<String> = texts(&svg).into_iter().map(|t| t.1).collect();
+        assert!(
+            labels.contains(&"1".to_string()) && labels.contains(&"10".to_string()),
+            "{labels:?}"
+        );
+    }
+
+    #[test]
+    fn many_series_percent_apart_from_absolute_legend_outside() {
+        let mut r = SuiteResult::new("levelset-area");
+        let mut errors = vec!["err_t0_pct".to_string()];
+        for m in ["none", "brute_force", "implicit", "clipping", "supg", "sd"] {
+            errors.push(format!("rot_{m}_area_err_pct"));
+            errors.push(format!("rot_{m}_centroid_err"));
+        }
+        r.meta = json!({"key_columns": ["level"], "error_columns": errors, "h_column": "h",
+                        "time_columns": ["area_s"]})
+        .as_object()
+        .unwrap()
+        .clone();
+        for l in 3..7 {
+            let mut row = json!({"level": l, "h": 2.0 * 0.5f64.powi(l), "area_s": 1e-3 * l as f64});
+            for (k, e) in errors.iter().enumerate() {
+                row[e] = json!(10f64.powi(-(k as i32 % 5)) / l as f64);
+            }
+            r.rows.push(row.as_object().unwrap().clone());
+        }
+        let svg = error_vs_h_svg(&r).unwrap();
+        assert!(svg.contains("error [%]") && svg.contains("error (absolute)"));
+        // 13 series: their (colour, marker) pairs are all different
+        let series = series_rows(&r, &errors);
+        for i in 0..series.len() {
+            for j in 0..i {
+                assert!(
+                    (series[i].1, series[i].2) != (series[j].1, series[j].2),
+                    "{} and {} look alike",
+                    series[i].0,
+                    series[j].0
+                );
+            }
+        }
+        // every legend label is to the right of the charts, none over the data
+        let t = texts(&svg);
+        for e in &errors {
+            let (x, _) = t
+                .iter()
+                .find(|(_, s)| s == e)
+                .unwrap_or_else(|| panic!("{e} not in legend"));
+            assert!(*x > CHART_WIDTH as f64, "{e} at x = {x}");
+        }
+    }
+
+    #[test]
+    fn reference_slopes_are_grey_dashed_and_labelled() {
+        let rows = (2..6)
+            .map(|l| {
+                let h = 0.5f64.powi(l);
+                json!({"mesh": "uniform", "level": l, "h": h, "u_l2": h.powi(3), "p_l2": h * h})
+            })
+            .collect();
+        let svg = error_vs_h_svg(&suite(rows)).unwrap();
+        let grey = "#6E6E6E";
+        assert!(
+            svg.contains(&format!("stroke=\"{grey}\""))
+                || svg.contains(&format!("stroke=\"{}\"", grey.to_lowercase())),
+            "{svg}"
+        );
+        assert!(svg.contains("h^3 (u_l2)") && svg.contains("h^2 (p_l2)"));
+        // drawn before (beneath) the first data line
+        let first_ref = svg.find(&format!("stroke=\"{grey}\"")).unwrap();
+        let first_data = svg.find("stroke=\"#1F77B4\"").unwrap();
+        assert!(first_ref < first_data);
+        // the MMS h axis: every label once
+        let labels: Vec<String> = texts(&svg).into_iter().map(|t| t.1).collect();
+        for t in ["0.1", "0.05", "0.2"] {
+            assert!(
+                labels.iter().filter(|l| *l == t).count() == 1,
+                "{t} not once: {labels:?}"
+            );
+        }
     }
 }

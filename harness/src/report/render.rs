@@ -87,7 +87,7 @@ pub fn write_report_with(
             Some(suite) => suite.plots(r, &plots_dir, stem)?,
             None => convergence_plots(r, &plots_dir, stem)?,
         };
-        sections.push(suite_section(r, &plots));
+        sections.push(suite_section(r, &plots, info));
     }
     let comparison = baseline.map(|b| compare(b, results, tol));
     let md = readme(results, &sections, comparison.as_ref(), baseline, info);
@@ -157,16 +157,22 @@ fn readme(
         md.push_str("⚠ Unoptimised build: the timings below are not representative.\n\n");
     }
     for note in &info.notes {
-        md.push_str(&format!("- {note}\n"));
+        md.push_str(&format!("- {}\n", umfpack_note(note, results)));
     }
     if !info.notes.is_empty() {
         md.push('\n');
     }
 
     md.push_str("## Overview\n\n");
-    md.push_str("| Suite | Rows | Floors and ceilings |");
+    md.push_str(
+        "*Targets*: the suite's own floors and ceilings (rates, errors, bounds) on this run, \
+         met or not. *Regressions*: this run against the baseline (errors that grew, rates \
+         below their floors); \"none\" says nothing about how good a figure is, only that it \
+         did not get worse. Times are never judged.\n\n",
+    );
+    md.push_str("| Suite | Rows | Targets (floors, ceilings) |");
     if comparison.is_some() {
-        md.push_str(" Against the baseline |");
+        md.push_str(" Regressions against the baseline |");
     }
     md.push_str("\n|---|---|---|");
     if comparison.is_some() {
@@ -175,26 +181,19 @@ fn readme(
     md.push('\n');
     let regressions = comparison.map(Comparison::regressions).unwrap_or_default();
     for r in results {
-        let (met, total) = floors_met(r);
-        let floors = if total == 0 {
-            "none".to_string()
-        } else if met == total {
-            format!("✔ {met}/{total}")
-        } else {
-            format!("✘ {met}/{total}")
-        };
         md.push_str(&format!(
-            "| {} (`{}`) | {} | {floors} |",
+            "| {} (`{}`) | {} | {} |",
             format::escape(&r.title()),
             r.suite,
-            r.rows.len()
+            r.rows.len(),
+            targets_cell(r)
         ));
         if let Some(c) = comparison {
             let cell = if !c.suites.iter().any(|s| s.suite == r.suite) {
                 "not in baseline".to_string()
             } else {
                 match regressions.iter().filter(|x| x.suite == r.suite).count() {
-                    0 => "✔".to_string(),
+                    0 => "none".to_string(),
                     n => format!("✘ {n} regression{}", if n == 1 { "" } else { "s" }),
                 }
             };
@@ -254,6 +253,65 @@ fn bound_met(v: f64, (b, is_floor): (f64, bool)) -> bool {
     v.is_finite() && if is_floor { v >= b } else { v <= b }
 }
 
+/// "Stored results of commit `X` (date), not run by this report.", when the result comes
+/// from another commit than the report's (a `--from` re-render, a `--with` merge).
+fn provenance(r: &SuiteResult, info: &RunInfo) -> Option<String> {
+    let commit = r.meta_text("commit")?;
+    info.commit.as_ref()?;
+    (commit != info.commit_text()).then(|| {
+        format!(
+            "**Stored results of commit `{}`{}, not run by this report.**",
+            format::escape(&commit),
+            r.meta_text("date")
+                .map_or(String::new(), |d| format!(" ({})", format::escape(&d)))
+        )
+    })
+}
+
+/// A header note that says UMFPACK is not built in this binary, with where the UMFPACK
+/// figures of the report come from when there are some (stored results of a build that had
+/// it), so that the header and the LU section do not contradict each other.
+fn umfpack_note(note: &str, results: &[SuiteResult]) -> String {
+    if !note.contains("UMFPACK is not built") && !note.contains("UMFPACK not built") {
+        return note.to_string();
+    }
+    let with_umfpack = results.iter().find(|r| {
+        r.rows.iter().any(|row| {
+            row.iter()
+                .any(|(k, v)| k.starts_with("umfpack_") && v.is_number())
+        })
+    });
+    match with_umfpack {
+        Some(r) => format!(
+            "{note} The UMFPACK figures below (`{}`) are stored results of commit `{}`{}, \
+             a build with UMFPACK; this binary did not measure them.",
+            r.suite,
+            r.meta_text("commit").unwrap_or_else(|| "unknown".into()),
+            r.meta_text("date")
+                .map_or(String::new(), |d| format!(", {d}"))
+        ),
+        None => note.to_string(),
+    }
+}
+
+/// The overview's verdict on a suite's own targets: `✔ met 3/3`, `✘ met 1/2: rate_p_l2`,
+/// or `none` (nothing of the suite is judged).
+fn targets_cell(r: &SuiteResult) -> String {
+    let (met, total) = floors_met(r);
+    if total == 0 {
+        return "none".to_string();
+    }
+    if met == total {
+        return format!("✔ met {met}/{total}");
+    }
+    let missed: Vec<String> = summary_entries(r)
+        .into_iter()
+        .filter(|(k, v)| bound_of(r, k).is_some_and(|b| !bound_met(*v, b)))
+        .map(|(k, _)| format!("`{k}`"))
+        .collect();
+    format!("✘ met {met}/{total}, not met: {}", missed.join(", "))
+}
+
 /// The summary entries that have a floor or a ceiling: (met, total).
 fn floors_met(r: &SuiteResult) -> (usize, usize) {
     let mut met = 0;
@@ -280,7 +338,7 @@ fn summary_entries(r: &SuiteResult) -> Vec<(String, f64)> {
         .collect()
 }
 
-fn suite_section(r: &SuiteResult, plots: &[PlotFile]) -> String {
+fn suite_section(r: &SuiteResult, plots: &[PlotFile], info: &RunInfo) -> String {
     let mut md = format!("## {}\n\n", format::escape(&r.title()));
     let mut line = vec![format!("Suite `{}`", r.suite)];
     for key in ["commit", "machine", "date"] {
@@ -289,7 +347,12 @@ fn suite_section(r: &SuiteResult, plots: &[PlotFile]) -> String {
         }
     }
     md.push_str(&line.join(" · "));
-    md.push_str(".\n\n");
+    md.push_str(".");
+    if let Some(note) = provenance(r, info) {
+        md.push(' ');
+        md.push_str(&note);
+    }
+    md.push_str("\n\n");
     if let Some(d) = r.description() {
         md.push_str(d.trim());
         md.push_str("\n\n");
@@ -332,6 +395,28 @@ fn suite_section(r: &SuiteResult, plots: &[PlotFile]) -> String {
         md.push('\n');
     }
     md
+}
+
+/// What `eulerfsi verify` prints: the suite's tables as the report shows them (keys and
+/// level first, every error followed by its rate, then the times), the timing note, the
+/// summary with its bound and ✔/✘, and the interval table; the Markdown tables aligned for
+/// a terminal ([`format::align_tables`]). The JSON of `--json` is not affected.
+pub fn terminal_text(r: &SuiteResult) -> String {
+    let mut md = format!("# {} (`{}`)\n\n", r.title(), r.suite);
+    if r.rows.is_empty() {
+        md.push_str("*No rows.*\n\n");
+    } else {
+        match suites::by_name(&r.suite).and_then(|s| s.markdown(r)) {
+            Some(table) => md.push_str(&table),
+            None => md.push_str(&tables(r, 3, true)),
+        }
+        if let Some(note) = timing_note(r) {
+            md.push_str(&note);
+        }
+    }
+    md.push_str(&summary_table(r));
+    md.push_str(&interval_table(r));
+    format::align_tables(md.trim_end()) + "\n"
 }
 
 /// Values of the finest row against `meta.intervals = {column: [lo, hi]}` (published
@@ -528,7 +613,7 @@ fn tables(r: &SuiteResult, sig: usize, full: bool) -> String {
                 cols.push((c, Kind::Plain(4)));
             }
         }
-        let mut md = header(&cols.iter().map(|(c, _)| c.as_str()).collect::<Vec<_>>());
+        let mut md = header_of(r, &cols.iter().map(|(c, _)| c.as_str()).collect::<Vec<_>>());
         for row in &r.rows {
             md.push('|');
             for (c, kind) in &cols {
@@ -575,7 +660,7 @@ fn tables(r: &SuiteResult, sig: usize, full: bool) -> String {
         }
         head.extend(times.iter().map(String::as_str));
         head.extend(time_extras.iter().map(String::as_str));
-        md.push_str(&header(&head));
+        md.push_str(&header_of(r, &head));
         let rates: Vec<Vec<Option<f64>>> = errors
             .iter()
             .map(|e| consecutive_rates(&g.rows, &h, e))
@@ -610,6 +695,22 @@ fn tables(r: &SuiteResult, sig: usize, full: bool) -> String {
         md.push('\n');
     }
     md
+}
+
+/// [`header`] with the column names of `meta.column_labels = {column: label}` (e.g. where
+/// a peer's figures come from), the others as they are.
+fn header_of(r: &SuiteResult, cols: &[&str]) -> String {
+    let labels = r.meta.get("column_labels").and_then(Value::as_object);
+    let named: Vec<String> = cols
+        .iter()
+        .map(|c| {
+            labels
+                .and_then(|l| l.get(*c))
+                .and_then(Value::as_str)
+                .map_or(c.to_string(), str::to_string)
+        })
+        .collect();
+    header(&named.iter().map(String::as_str).collect::<Vec<_>>())
 }
 
 fn header(cols: &[&str]) -> String {
@@ -676,6 +777,115 @@ mod tests {
             .unwrap()
             .clone();
         r
+    }
+
+    #[test]
+    fn stored_umfpack_figures_and_stored_results_say_where_they_come_from() {
+        let mut lu = lu();
+        lu.rows[0].insert("umfpack_factor_s".into(), json!(0.1));
+        lu.meta.insert("commit".into(), json!("fb2ce38"));
+        lu.meta.insert("date".into(), json!("2026-12-13 15:04 UTC"));
+        let note = umfpack_note("UMFPACK is not built in this binary.", &[mms(), lu.clone()]);
+        assert!(
+            note.contains("stored results of commit `fb2ce38`, 2026-12-13 15:04 UTC"),
+            "{note}"
+        );
+        assert_eq!(
+            umfpack_note("UMFPACK is not built in this binary.", &[mms()]),
+            "UMFPACK is not built in this binary."
+        );
+        let info = RunInfo {
+            commit: Some("abc1234".into()),
+            ..RunInfo::default()
+        };
+        let p = provenance(&lu, &info).unwrap();
+        assert!(
+            p.contains("Stored results of commit `fb2ce38`")
+                && p.contains("not run by this report"),
+            "{p}"
+        );
+        let same = RunInfo {
+            commit: Some("fb2ce38".into()),
+            ..RunInfo::default()
+        };
+        assert!(provenance(&lu, &same).is_none());
+    }
+
+    #[test]
+    fn overview_says_what_it_judges() {
+        let dir = std::env::temp_dir().join(format!("eulerfsi-overview-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let results = vec![mms(), lu()];
+        write_report(&results, Some(&results), &dir, &RunInfo::default()).unwrap();
+        let readme = std::fs::read_to_string(dir.join("README.md")).unwrap();
+        assert!(
+            readme.contains(
+                "| Suite | Rows | Targets (floors, ceilings) | Regressions against the baseline |"
+            ),
+            "{readme}"
+        );
+        // no bare ✔ in the regression column: it says "none"
+        let lu_line = readme
+            .lines()
+            .find(|l| l.contains("(`lu-crosscheck`)"))
+            .unwrap();
+        assert!(lu_line.ends_with("| ✔ met 1/1 | none |"), "{lu_line}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn terminal_text_is_the_reports_table() {
+        let text = terminal_text(&mms());
+        let lines: Vec<&str> = text.lines().collect();
+        let head = lines
+            .iter()
+            .find(|l| l.starts_with("| level"))
+            .expect("a table with the level first");
+        let cols: Vec<&str> = head
+            .split('|')
+            .map(str::trim)
+            .filter(|c| !c.is_empty())
+            .collect();
+        assert_eq!(
+            cols,
+            [
+                "level",
+                "h",
+                "dofs",
+                "u_l2",
+                "rate",
+                "p_l2",
+                "rate",
+                "assemble_s",
+                "solve_s"
+            ]
+        );
+        // the errors with 3 significant digits and their rates, times with units
+        assert!(
+            text.contains("| 2.41e-04 |") && text.contains("| 3.00 "),
+            "{text}"
+        );
+        assert!(text.contains(" ms "), "{text}");
+        // the summary with its bound and verdict, no raw floats, no `_floor` lines
+        let summary = lines
+            .iter()
+            .find(|l| l.contains("`rate_p_l2_uniform`"))
+            .unwrap();
+        assert!(
+            summary.contains("≥ 1.85") && summary.contains('✘'),
+            "{summary}"
+        );
+        assert!(
+            !text.contains("_floor") && !text.contains("1.8500000"),
+            "{text}"
+        );
+        // aligned: every line of a table has the same width
+        let table: Vec<&&str> = lines
+            .iter()
+            .filter(|l| l.starts_with("| Summary") || l.contains("`rate_"))
+            .collect();
+        let w = table[0].chars().count();
+        assert!(table.iter().all(|l| l.chars().count() == w), "{table:?}");
     }
 
     #[test]
@@ -780,13 +990,13 @@ mod tests {
             "| `rate_p_l2_uniform` | 1.70 | 2.00 | ≥ 1.85 | ✘ |",
             "| `rate_u_l2_uniform` | 3.00 | 3.00 | ≥ 2.85 | ✔ |",
             "| `max_rel_diff` | 3.70e-15 | — | ≤ 1.00e-10 | ✔ |",
-            "✔ 1/1",
+            "✔ met 1/1",
             "![MMS, Stokes: error against h](plots/mms-stokes-error-h.svg)",
             "plots/mms-stokes-error-time.svg",
             "Times are medians of 3 repeats",
             "## lu-crosscheck",
             "## Against the committed baseline",
-            "✘ 1/2",
+            "✘ met 1/2, not met: `rate_p_l2_uniform`",
         ] {
             assert!(readme.contains(needle), "missing {needle:?} in\n{readme}");
         }

@@ -108,8 +108,30 @@ pub fn run(req: &ReportRequest) -> Result<ReportOutcome, Box<dyn std::error::Err
     let plan = runs(&req.plan, &req.only)?;
     let mut results = Vec::new();
     if let Some(dir) = &req.from {
-        // re-render stored results (e.g. to merge heavy runs done since) without running
-        results = load_results(dir)?;
+        // re-render stored results (e.g. to merge heavy runs done since) without running;
+        // the derived results (companions) are derived again from the stored ones, so that
+        // they follow the current references and labels
+        let stored = load_results(dir)?;
+        let mut derived: Vec<(usize, Vec<SuiteResult>)> = Vec::new();
+        for (i, r) in stored.iter().enumerate() {
+            if let Some(suite) = suites::by_name(&r.suite) {
+                derived.push((i, suite.companions(r)?));
+            }
+        }
+        let is_derived = |name: &str| {
+            derived
+                .iter()
+                .any(|(_, d)| d.iter().any(|x| x.suite == name))
+        };
+        for (i, r) in stored.iter().enumerate() {
+            if !is_derived(&r.suite) {
+                results.push(r.clone());
+            }
+            // each companion right after the suite it is derived from
+            if let Some((_, d)) = derived.iter().find(|(j, _)| *j == i) {
+                results.extend(d.iter().cloned());
+            }
+        }
     } else {
         let n = plan.len();
         for (k, (suite, options)) in plan.iter().enumerate() {
@@ -175,18 +197,35 @@ pub fn run(req: &ReportRequest) -> Result<ReportOutcome, Box<dyn std::error::Err
             None => results.push(other),
         }
     }
-    let mut info = RunInfo::collect().with_note(format!(
-        "Profile `{}`{}.",
-        req.plan.profile,
-        if req.plan.is_quick() {
-            ": every suite on low levels, minutes (`eulerfsi report --profile nightly` runs \
-             the full set)"
-        } else {
-            ": every suite on its full levels"
+    let mut info = RunInfo::collect();
+    if let Some(dir) = &req.from {
+        // nothing ran: the header must not describe this binary's runs
+        info = info.with_note(format!(
+            "Re-rendered from the stored results in `{}`: no suite was run by this report; \
+             each section names the commit, machine and date of its results.",
+            dir.display()
+        ));
+        for note in req
+            .notes
+            .iter()
+            .filter(|n| n.contains("UMFPACK is not built"))
+        {
+            info = info.with_note(note.clone());
         }
-    ));
-    for note in &req.notes {
-        info = info.with_note(note.clone());
+    } else {
+        info = info.with_note(format!(
+            "Profile `{}`{}.",
+            req.plan.profile,
+            if req.plan.is_quick() {
+                ": every suite on low levels, minutes (`eulerfsi report --profile nightly` \
+                 runs the full set)"
+            } else {
+                ": every suite on its full levels"
+            }
+        ));
+        for note in &req.notes {
+            info = info.with_note(note.clone());
+        }
     }
     write_report(&results, baseline.as_deref(), &req.out, &info)
         .map_err(|e| format!("cannot write the report to {}: {e}", req.out.display()))?;

@@ -77,7 +77,8 @@ pub struct DfgValues {
 }
 
 /// The grid of the velocity-magnitude picture: [0, 0.7] × [0, 0.41], (nx, ny) points.
-pub const SPEED_GRID: ([f64; 2], [f64; 2], usize, usize) = ([0.0, 0.7], [0.0, 0.41], 121, 71);
+/// Spacing 0.0025: 20 points across the cylinder's radius.
+pub const SPEED_GRID: ([f64; 2], [f64; 2], usize, usize) = ([0.0, 0.7], [0.0, 0.41], 281, 165);
 
 /// |u_h| at the points of a regular grid (x outer range, y, nx, ny), row-major with y outer;
 /// NaN where no cell contains the point. Each cell is searched only for the grid points in
@@ -468,13 +469,23 @@ pub fn bounds(result: &SuiteResult) -> Vec<Bound> {
 }
 
 /// The |u| picture of the finest level from `meta.velocity_magnitude = {level, x: [x0, x1],
-/// y: [y0, y1], nx, ny, values: [row-major, y outer]}`.
+/// y: [y0, y1], nx, ny, values: [row-major, y outer]}`, the cylinder (centre (0.2, 0.2),
+/// D = 0.1, Schäfer & Turek 1996) drawn as its circle.
 pub fn velocity_magnitude_svg(result: &SuiteResult) -> Option<String> {
     let v = result.meta.get("velocity_magnitude")?;
     let (nx, ny) = (v["nx"].as_u64()? as usize, v["ny"].as_u64()? as usize);
+    let map = heat_map::HeatMap {
+        name: "|u_h|",
+        caption: format!(
+            "|u_h| around the cylinder (level {}, sampled on {nx} × {ny} points)",
+            v["level"].as_u64().unwrap_or(0)
+        ),
+        x_label: "x",
+        y_label: "y",
+        circles: vec![([0.2, 0.2], 0.05)],
+    };
     heat_map::magnitude_svg(
-        "|u|",
-        &format!("level {}", v["level"].as_u64().unwrap_or(0)),
+        &map,
         &f64_array(&v["x"]),
         &f64_array(&v["y"]),
         (nx, ny),

@@ -520,7 +520,7 @@ pub fn run(
         if flags.iter().all(|f| *f) && first_inside.is_none() {
             first_inside = Some((level, v.wall_s));
         }
-        finest_series = Some((level, v.series));
+        finest_series = Some((level, dt, v.series));
         result.push_row(&row);
         pb.inc(units(level, dt));
     }
@@ -591,11 +591,12 @@ pub fn run(
             }),
         );
     }
-    if let Some((level, s)) = finest_series {
+    if let Some((level, finest_dt, s)) = finest_series {
         m.insert(
             "series".into(),
             json!({
                 "level": level,
+                "dt": finest_dt,
                 "t": s.iter().map(|v| v.0).collect::<Vec<_>>(),
                 "cd": s.iter().map(|v| v.1).collect::<Vec<_>>(),
                 "cl": s.iter().map(|v| v.2).collect::<Vec<_>>(),
@@ -674,15 +675,56 @@ pub struct ShedRow {
     pub force_s: f64,
 }
 
-/// C_D and C_L against t from `meta.series = {level, t: [..], cd: [..], cl: [..]}`.
+/// C_D and C_L against t from `meta.series = {level, dt, t: [..], cd: [..], cl: [..]}`
+/// (every step; Δt from the samples' spacing where `dt` is not stored), with the published
+/// intervals of C_D,max and C_L,max (`meta.intervals`) as bands and the converged C_L,max
+/// this suite judges by (`references/dfg-2d2.json`) as a dashed line.
 pub fn force_history_svg(result: &SuiteResult) -> Option<String> {
     let s = result.meta.get("series")?;
     let (t, cd, cl) = (f64_array(&s["t"]), f64_array(&s["cd"]), f64_array(&s["cl"]));
+    let dt = s["dt"].as_f64().or_else(|| {
+        // the samples are at the middle of each step, one per step
+        (t.len() > 1).then(|| (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64)
+    });
+    let band = |k: &str, name: &str| -> Vec<(f64, f64, String)> {
+        let iv = result.meta.get("intervals").and_then(|i| i.get(k));
+        match iv.and_then(|v| Some((v[0].as_f64()?, v[1].as_f64()?))) {
+            Some((a, b)) => vec![(a, b, format!("{name} interval [{a}, {b}] (1996)"))],
+            None => Vec::new(),
+        }
+    };
+    let top = lines::PanelMarks {
+        bands: band("cd_max", "C_D,max"),
+        values: Vec::new(),
+    };
+    let converged = reference("dfg-2d2.json")
+        .ok()
+        .and_then(|r| r["cl_max_converged"]["value"].as_f64());
+    let bottom = lines::PanelMarks {
+        bands: band("cl_max", "C_L,max"),
+        values: converged
+            .map(|v| (v, format!("C_L,max converged {v} (judged)")))
+            .into_iter()
+            .collect(),
+    };
+    let dt_text = dt.map_or(String::new(), |d| {
+        let t = crate::format::sig(d, 3);
+        let t = if t.contains('.') && !t.contains('e') {
+            t.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            t
+        };
+        format!(", Δt = {t}")
+    });
     lines::two_histories_svg(
         &t,
-        ("C_D", &cd),
-        ("C_L", &cl),
-        &format!("level {}", s["level"].as_u64().unwrap_or(0)),
+        ("C_D", &cd, &top),
+        ("C_L", &cl, &bottom),
+        &format!(
+            "level {}{dt_text}, every step: {} samples",
+            s["level"].as_u64().unwrap_or(0),
+            t.len()
+        ),
     )
 }
 
