@@ -106,7 +106,7 @@ pub fn magnitude_svg(
         let (main, bar) = root.split_horizontally(width - bar_w);
         let mut chart = ChartBuilder::on(&main)
             .caption(
-                format!("{} (max {vmax:.3})", map.caption),
+                format!("{}, max {vmax:.3}", map.caption),
                 ("sans-serif", 16),
             )
             .margin(8)

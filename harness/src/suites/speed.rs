@@ -109,7 +109,12 @@ pub fn against_ngsolve(stokes: &SuiteResult) -> Result<SuiteResult, HarnessError
                 .any(|row| row.get("level").and_then(|x| x.as_u64()) == Some(*l as u64))
         })
         .collect();
-    let (peer_rows, source) = match measure_peer(&levels) {
+    // Only beside a fresh run (one without the `commit` a written report stamps on its
+    // results): NGSolve measured today beside our stored times of another day and machine
+    // would be no more "the same run" than the stored figures are.
+    let fresh = !stokes.meta.contains_key("commit");
+    let measured = if fresh { measure_peer(&levels) } else { None };
+    let (peer_rows, source) = match measured {
         Some(rows) => (rows, PeerSource::Measured),
         None => (
             stored["rows"].as_array().cloned().unwrap_or_default(),
@@ -168,8 +173,13 @@ pub fn against_ngsolve(stokes: &SuiteResult) -> Result<SuiteResult, HarnessError
                     `references/peers/ngsolve_stokes.py` (3 repeats, medians)"
                     .to_string(),
                 PeerSource::Stored(when) => format!(
-                    "**stored, {when}**, not measured in this run (`import ngsolve` fails \
-                     here): `references/ngsolve-stokes-q2p1.json`, {}",
+                    "**stored, {when}**, not measured in this run ({}): \
+                     `references/ngsolve-stokes-q2p1.json`, {}",
+                    if fresh {
+                        "`import ngsolve` fails here"
+                    } else {
+                        "our figures are stored results too, re-rendered"
+                    },
                     stored["source"].as_str().unwrap_or("no source")
                 ),
             },
@@ -233,6 +243,8 @@ mod tests {
     #[test]
     fn the_table_names_where_the_ngsolve_figures_come_from() {
         let mut stokes = SuiteResult::new("mms-stokes");
+        // stored results (a commit stamped): the stored NGSolve figures, never a new run
+        stokes.meta.insert("commit".into(), json!("fb2ce38"));
         for level in [6, 7] {
             let row = json!({"mesh": "uniform", "level": level, "ndof": 1,
                              "assemble_s": 0.1, "setup_s": 0.1, "solve_s": 1.0});
@@ -240,10 +252,11 @@ mod tests {
         }
         let r = against_ngsolve(&stokes).unwrap();
         let label = r.meta_text("peer_source").unwrap();
-        assert!(
-            label == "measured in this run" || label.starts_with("stored, 2026-"),
-            "{label}"
-        );
+        assert!(label.starts_with("stored, 2026-"), "{label}");
+        assert!(r
+            .description()
+            .unwrap()
+            .contains("our figures are stored results too"));
         let cols = r.meta["column_labels"]["ngsolve_total_s"].as_str().unwrap();
         assert!(cols.ends_with(&format!("({label})")), "{cols}");
         assert!(r.meta["column_labels"]["speedup"]
