@@ -203,8 +203,10 @@ fn reference_slopes(result: &SuiteResult, h: &str, errors: &[String], lines: &[L
 
 /// The one measured time an error-against-cost chart is drawn against, with what it
 /// measures: `wall_s` (the whole run of the row) where the suite has it, else `total_s`
-/// (the whole level), else the first declared time column. Never a sum: the time columns
-/// of a row overlap (`wall_s` contains assembly, factorisation and solves).
+/// (the whole level), else the suite's only time column. Never a sum: the time columns of
+/// a row overlap (`wall_s` contains assembly, factorisation and solves). `None` for several
+/// partial times and no whole one (the level-set suite times its parts apart: no one of
+/// them is the cost of every error).
 pub fn cost_column(result: &SuiteResult) -> Option<(String, &'static str)> {
     let times = result.time_columns();
     let present = |c: &str| result.rows.iter().any(|r| r.contains_key(c));
@@ -216,25 +218,22 @@ pub fn cost_column(result: &SuiteResult) -> Option<(String, &'static str)> {
             return Some((c.to_string(), what));
         }
     }
-    times
-        .into_iter()
-        .find(|c| present(c))
-        .map(|c| (c, "measured time"))
+    match times.as_slice() {
+        [only] if present(only) => Some((only.clone(), "measured time")),
+        _ => None,
+    }
 }
 
 /// The log–log plot of every error column against one measured time of the row
 /// ([`cost_column`]), named on the axis. `None` if the suite has no h column, no error
-/// columns or no time columns.
+/// columns or no such time.
 pub fn error_vs_time_svg(result: &SuiteResult) -> Option<String> {
     result.h_column()?;
     let all_errors = result.error_columns();
     if result.time_columns().is_empty() || all_errors.is_empty() {
         return None;
     }
-    let (column, what) = cost_column(result).unwrap_or_else(|| {
-        let first = result.time_columns().remove(0);
-        (first, "measured time")
-    });
+    let (column, what) = cost_column(result)?;
     let panels: Vec<Panel> = error_panels(&all_errors)
         .into_iter()
         .map(|(y_label, errors)| Panel {
@@ -476,14 +475,15 @@ mod tests {
             .map(|l| {
                 let h = 0.5f64.powi(l);
                 json!({"mesh": "uniform", "level": l, "h": h, "u_l2": h.powi(3), "p_l2": h * h,
-                       "assemble_s": 1e-3 * 4f64.powi(l), "solve_s": 2e-3 * 4f64.powi(l)})
+                       "assemble_s": 1e-3 * 4f64.powi(l), "solve_s": 2e-3 * 4f64.powi(l),
+                       "total_s": 4e-3 * 4f64.powi(l)})
             })
             .collect();
         let r = suite(rows);
         let a = error_vs_h_svg(&r).unwrap();
         assert!(a.contains("<svg") && a.contains("u_l2 (uniform)") && a.contains("h^3 (u_l2)"));
         let b = error_vs_time_svg(&r).unwrap();
-        assert!(b.contains("<svg") && b.contains("assemble_s [s]"));
+        assert!(b.contains("<svg") && b.contains("total_s [s]"));
     }
 
     #[test]
@@ -516,8 +516,12 @@ mod tests {
             json!({"mesh": "uniform", "level": 2, "h": 0.25, "u_l2": 1e-3}),
         ]);
         assert!(error_vs_h_svg(&r).unwrap().contains("<svg"));
-        // No time in the row at all: an empty, labelled chart.
-        assert!(error_vs_time_svg(&r).unwrap().contains("no drawable data"));
+        // Two partial times and no whole one: no cost to draw against.
+        assert!(error_vs_time_svg(&r).is_none());
+        let mut one = r.clone();
+        one.meta.insert("time_columns".into(), json!(["wall_s"]));
+        // the time column declared but not in the row: no chart either
+        assert!(error_vs_time_svg(&one).is_none());
         let r = suite(vec![
             json!({"mesh": "uniform", "level": 2, "h": 0.25, "u_l2": 0.0, "p_l2": null}),
             json!({"mesh": "uniform", "level": 3, "h": 0.125, "u_l2": -1.0}),

@@ -992,7 +992,6 @@ mod tests {
             "| `max_rel_diff` | 3.70e-15 | — | ≤ 1.00e-10 | ✔ |",
             "✔ met 1/1",
             "![MMS, Stokes: error against h](plots/mms-stokes-error-h.svg)",
-            "plots/mms-stokes-error-time.svg",
             "Times are medians of 3 repeats",
             "## lu-crosscheck",
             "## Against the committed baseline",
@@ -1003,7 +1002,7 @@ mod tests {
         // The error went from 1e-9 in the baseline to 5.12e-05: a regression (+ the rate
         // floor that the new run misses).
         assert!(readme.contains("✘ 2 regressions"), "{readme}");
-        for f in ["mms-stokes-error-h.svg", "mms-stokes-error-time.svg"] {
+        for f in ["mms-stokes-error-h.svg"] {
             let svg = std::fs::read_to_string(dir.join("plots").join(f)).unwrap();
             assert!(svg.contains("<svg"));
         }
