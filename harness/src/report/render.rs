@@ -347,7 +347,7 @@ fn suite_section(r: &SuiteResult, plots: &[PlotFile], info: &RunInfo) -> String 
         }
     }
     md.push_str(&line.join(" · "));
-    md.push_str(".");
+    md.push('.');
     if let Some(note) = provenance(r, info) {
         md.push(' ');
         md.push_str(&note);
@@ -1002,10 +1002,10 @@ mod tests {
         // The error went from 1e-9 in the baseline to 5.12e-05: a regression (+ the rate
         // floor that the new run misses).
         assert!(readme.contains("✘ 2 regressions"), "{readme}");
-        for f in ["mms-stokes-error-h.svg"] {
-            let svg = std::fs::read_to_string(dir.join("plots").join(f)).unwrap();
-            assert!(svg.contains("<svg"));
-        }
+        let svg = std::fs::read_to_string(dir.join("plots/mms-stokes-error-h.svg")).unwrap();
+        assert!(svg.contains("<svg"));
+        // no time is the whole cost of a row here: no error-against-cost chart
+        assert!(!dir.join("plots/mms-stokes-error-time.svg").exists());
         assert!(!dir.join("plots/lu-crosscheck-error-h.svg").exists());
         // The directory reads back as a run, with the machine filled in.
         let back = crate::compare::load_results(&dir).unwrap();
