@@ -180,7 +180,10 @@ pub fn against_ngsolve(stokes: &SuiteResult) -> Result<SuiteResult, HarnessError
                     } else {
                         "our figures are stored results too, re-rendered"
                     },
-                    stored["source"].as_str().unwrap_or("no source")
+                    stored["source"]
+                        .as_str()
+                        .unwrap_or("no source")
+                        .trim_end_matches('.')
                 ),
             },
             stokes
