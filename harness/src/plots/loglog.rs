@@ -277,14 +277,11 @@ pub fn cost_chart_svg(
             points: points.iter().copied().filter(drawable).collect(),
         })
         .collect();
-    render(
-        title,
-        x_label,
-        y_label,
-        &lines,
-        SeriesLabelPosition::UpperRight,
-    )
-    .ok()
+    let panel = Panel {
+        y_label: y_label.to_string(),
+        lines,
+    };
+    render(title, x_label, &[panel]).ok()
 }
 
 /// Writes `<stem>-error-h.svg` and `<stem>-error-time.svg` (those that apply) into `dir`.
