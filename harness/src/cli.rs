@@ -124,6 +124,7 @@ impl VerifyArgs {
             krylov: self.krylov,
             elastic: self.elastic()?,
             dfg_mesh: self.dfg_mesh.clone(),
+            profile: None,
         })
     }
 
@@ -570,5 +571,540 @@ pub fn run_scene(args: &RunArgs) -> CliResult {
             eprintln!("error: {}: {f}", scene.name);
             Ok(ExitCode::from(EXIT_RUN_FAILED))
         }
+    }
+}
+
+/// `eulerfsi sweep`: a suite's grid of independent runs (today: `stability-map`), planned
+/// as one command per cell, run locally as child processes, merged.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SweepArgs {
+    #[command(subcommand)]
+    pub command: SweepCommand,
+}
+
+#[derive(clap::Subcommand, Debug, Clone)]
+pub enum SweepCommand {
+    /// Print one command per cell (for `xargs -P`, GNU parallel or a Slurm job array),
+    /// each running one cell and writing its own JSON into `--out`.
+    Plan(SweepPlanArgs),
+    /// Run one cell and write its result (a one-row suite result) as JSON.
+    Cell(SweepCellArgs),
+    /// Run the plan here, `-j N` cells at a time as child processes, then merge.
+    Run(SweepRunArgs),
+    /// Merge cell results (files or folders of `*.json`) into one suite result, which
+    /// `eulerfsi report --with FILE` takes.
+    Merge(SweepMergeArgs),
+}
+
+/// The grid of a sweep: the profile's, with lists replaced where given.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SweepGridArgs {
+    /// The suite (stability-map).
+    pub suite: String,
+    /// The grid of this report profile: quick (level 2, about a minute) or nightly.
+    #[arg(long, default_value = "quick")]
+    pub profile: Profile,
+    /// Scenes, comma-separated from cylinder-shear, two-balls-shear.
+    #[arg(long, value_delimiter = ',')]
+    pub scene: Vec<String>,
+    /// Time steps, comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    pub dt: Vec<f64>,
+    /// Shear moduli, comma-separated (0: the control run without elastic stress).
+    #[arg(long = "G", value_delimiter = ',')]
+    pub shear_modulus: Vec<f64>,
+    /// Wall speeds, comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    pub v_wall: Vec<f64>,
+    /// Levels, comma-separated or `A..B`.
+    #[arg(long)]
+    pub level: Option<String>,
+    /// Formulations, comma-separated from thesis, thesis-sharp, blended.
+    #[arg(long, value_delimiter = ',')]
+    pub formulation: Vec<String>,
+    /// Reinitialisations by their scene names, comma-separated (none, brute-force,
+    /// implicit, clipping, or any the scene files accept).
+    #[arg(long, value_delimiter = ',')]
+    pub reinit: Vec<String>,
+    /// End time of every cell (default: the scene's, 12 or 10).
+    #[arg(long)]
+    pub t_end: Option<f64>,
+    /// Check the level set after every this many steps (default 1).
+    #[arg(long)]
+    pub check_every: Option<usize>,
+}
+
+/// `--level 3,4` or `--level 3..5`.
+fn parse_level_list(text: &str) -> Result<Vec<usize>, String> {
+    let bad = || format!("--level: expected levels like `3,4` or `3..5`, got `{text}`");
+    if let Some((a, b)) = text.split_once("..") {
+        let (a, b): (usize, usize) = (
+            a.trim().parse().map_err(|_| bad())?,
+            b.trim().parse().map_err(|_| bad())?,
+        );
+        if a > b {
+            return Err(bad());
+        }
+        return Ok((a..=b).collect());
+    }
+    text.split(',')
+        .map(|s| s.trim().parse().map_err(|_| bad()))
+        .collect()
+}
+
+impl SweepGridArgs {
+    /// The grid; bad values are one-line errors naming the option.
+    pub fn grid(&self) -> Result<suites::stability_map::Grid, String> {
+        use suites::stability_map::{Grid, GridOverrides, NAME};
+        if self.suite != NAME {
+            return Err(format!(
+                "unknown sweep `{}`; expected {NAME} (the suites with a grid of runs)",
+                self.suite
+            ));
+        }
+        let levels = self
+            .level
+            .as_deref()
+            .map(parse_level_list)
+            .transpose()?
+            .unwrap_or_default();
+        let grid = Grid::of(self.profile).with(&GridOverrides {
+            scenes: self.scene.clone(),
+            dts: self.dt.clone(),
+            shear_moduli: self.shear_modulus.clone(),
+            v_walls: self.v_wall.clone(),
+            levels,
+            formulations: self.formulation.clone(),
+            reinits: self.reinit.clone(),
+            t_end: self.t_end,
+            check_every: self.check_every,
+        });
+        // every cell checked before any runs: a bad value fails the plan, not cell 17
+        for c in grid.cells() {
+            c.check()?;
+        }
+        Ok(grid)
+    }
+}
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct SweepPlanArgs {
+    #[command(flatten)]
+    pub grid: SweepGridArgs,
+    /// Folder of the cells' JSON files.
+    #[arg(long, default_value = "runs/sweep-stability-map")]
+    pub out: PathBuf,
+    /// The `eulerfsi` binary the commands call (default: this one).
+    #[arg(long)]
+    pub exe: Option<String>,
+}
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct SweepRunArgs {
+    #[command(flatten)]
+    pub grid: SweepGridArgs,
+    /// Folder of the cells' JSON files and logs, and of the merged `stability-map.json`.
+    #[arg(long, default_value = "runs/sweep-stability-map")]
+    pub out: PathBuf,
+    /// Cells run at the same time (each its own process).
+    #[arg(short = 'j', long = "jobs", default_value_t = 1)]
+    pub jobs: usize,
+    /// Run cells whose JSON exists already too (default: they are kept, so that a run
+    /// stopped half-way continues where it was).
+    #[arg(long)]
+    pub force: bool,
+}
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct SweepCellArgs {
+    /// The suite (stability-map).
+    pub suite: String,
+    #[arg(long)]
+    pub scene: String,
+    #[arg(long)]
+    pub dt: f64,
+    #[arg(long = "G")]
+    pub shear_modulus: f64,
+    #[arg(long)]
+    pub v_wall: f64,
+    #[arg(long)]
+    pub level: usize,
+    #[arg(long)]
+    pub formulation: String,
+    #[arg(long, default_value = "none")]
+    pub reinit: String,
+    /// End time (default: the scene's).
+    #[arg(long)]
+    pub t_end: Option<f64>,
+    #[arg(long, default_value_t = 1)]
+    pub check_every: usize,
+    /// Write the cell's result here (a `stability-map` result with one row).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    #[arg(short, long)]
+    pub verbose: bool,
+}
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct SweepMergeArgs {
+    /// The suite (stability-map).
+    pub suite: String,
+    /// Cell results: JSON files or folders of them.
+    #[arg(required = true)]
+    pub paths: Vec<PathBuf>,
+    /// Write the merged result here (default: print its table).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+fn write_result(path: &Path, r: &SuiteResult) -> Result<(), String> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    }
+    // beside it, then renamed: a reader (the merge) never sees half a file
+    let tmp = path.with_extension("json.part");
+    std::fs::write(&tmp, r.to_json_pretty())
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+fn check_sweep_suite(suite: &str) -> Result<(), String> {
+    let name = suites::stability_map::NAME;
+    if suite == name {
+        Ok(())
+    } else {
+        Err(format!(
+            "unknown sweep `{suite}`; expected {name} (the suites with a grid of runs)"
+        ))
+    }
+}
+
+pub fn sweep(args: &SweepArgs) -> CliResult {
+    match &args.command {
+        SweepCommand::Plan(a) => sweep_plan(a),
+        SweepCommand::Cell(a) => sweep_cell(a),
+        SweepCommand::Run(a) => sweep_run(a),
+        SweepCommand::Merge(a) => sweep_merge(a),
+    }
+}
+
+fn current_exe() -> Result<String, String> {
+    std::env::current_exe()
+        .map(|p| p.display().to_string())
+        .map_err(|e| format!("cannot find this executable: {e}"))
+}
+
+fn sweep_plan(a: &SweepPlanArgs) -> CliResult {
+    let grid = a.grid.grid()?;
+    let exe = match &a.exe {
+        Some(e) => e.clone(),
+        None => current_exe()?,
+    };
+    let lines = suites::stability_map::plan_lines(&grid, &exe, &a.out);
+    let mut text = lines.join("\n");
+    text.push('\n');
+    crate::output::print(&text)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn sweep_cell(a: &SweepCellArgs) -> CliResult {
+    use suites::stability_map::{result_of, run_cell, scene_t_end, Cell};
+    check_sweep_suite(&a.suite)?;
+    let cell = Cell {
+        scene: a.scene.clone(),
+        dt: a.dt,
+        shear_modulus: a.shear_modulus,
+        v_wall: a.v_wall,
+        level: a.level,
+        formulation: a.formulation.clone(),
+        reinit: a.reinit.clone(),
+        t_end: a.t_end.unwrap_or_else(|| scene_t_end(&a.scene)),
+        check_every: a.check_every,
+    };
+    cell.check()?;
+    let row = run_cell(&cell, a.verbose)?;
+    let r = result_of(std::slice::from_ref(&row));
+    eprintln!(
+        "{}: t = {:.4} of {}, {:.2} s{}",
+        cell.file_stem(),
+        row.t_reached,
+        cell.t_end,
+        row.wall_s,
+        if row.failure.is_empty() {
+            ", ran to T".to_string()
+        } else {
+            format!("; {}", row.failure)
+        }
+    );
+    match &a.json {
+        Some(path) => write_result(path, &r)?,
+        None => crate::output::print(&text_table(&r))?,
+    }
+    // a cell that failed its checks is a result: exit 0
+    Ok(ExitCode::SUCCESS)
+}
+
+fn sweep_merge(a: &SweepMergeArgs) -> CliResult {
+    check_sweep_suite(&a.suite)?;
+    let r = suites::stability_map::merge_paths(&a.paths)?;
+    eprintln!("{}", suites::stability_map::summary_line(&r));
+    match &a.json {
+        Some(path) => write_result(path, &r)?,
+        None => crate::output::print(&text_table(&r))?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs the cells as child processes of this executable, `jobs` at a time; each writes
+/// `OUT/<cell>.json` and its log `OUT/<cell>.log`; then merges them into
+/// `OUT/stability-map.json`.
+fn sweep_run(a: &SweepRunArgs) -> CliResult {
+    use std::io::IsTerminal;
+    use std::process::{Command, Stdio};
+    use suites::stability_map::{failure_row, merge_paths, result_of, summary_line, Reason};
+    let grid = a.grid.grid()?;
+    if a.jobs == 0 {
+        return Err("-j/--jobs: must be at least 1".into());
+    }
+    std::fs::create_dir_all(&a.out)
+        .map_err(|e| format!("--out: cannot create {}: {e}", a.out.display()))?;
+    let exe = current_exe()?;
+    let cells = grid.cells();
+    let json_of = |c: &suites::stability_map::Cell| a.out.join(format!("{}.json", c.file_stem()));
+    let todo: Vec<_> = cells
+        .iter()
+        .filter(|c| a.force || !json_of(c).exists())
+        .cloned()
+        .collect();
+    let kept = cells.len() - todo.len();
+    if kept > 0 {
+        eprintln!(
+            "{kept} of {} cells have their result in {} already (--force runs them again)",
+            cells.len(),
+            a.out.display()
+        );
+    }
+    let terminal = std::io::stderr().is_terminal();
+    let started = std::time::Instant::now();
+    let mut queue = todo.into_iter();
+    let mut running: Vec<(suites::stability_map::Cell, std::process::Child)> = Vec::new();
+    let (mut done, total) = (0usize, cells.len() - kept);
+    let mut crashed = Vec::new();
+    loop {
+        while running.len() < a.jobs {
+            let Some(cell) = queue.next() else { break };
+            let log_path = a.out.join(format!("{}.log", cell.file_stem()));
+            let log = std::fs::File::create(&log_path)
+                .map_err(|e| format!("cannot write {}: {e}", log_path.display()))?;
+            let child = Command::new(&exe)
+                .args(cell.args(&json_of(&cell)))
+                .stdout(Stdio::null())
+                .stderr(log)
+                .spawn()
+                .map_err(|e| format!("cannot start {exe}: {e}"))?;
+            running.push((cell, child));
+        }
+        if running.is_empty() {
+            break;
+        }
+        let mut i = 0;
+        let mut finished = false;
+        while i < running.len() {
+            match running[i].1.try_wait()? {
+                Some(status) => {
+                    let (cell, _) = running.swap_remove(i);
+                    done += 1;
+                    finished = true;
+                    let line = match std::fs::read_to_string(json_of(&cell))
+                        .ok()
+                        .and_then(|t| SuiteResult::from_json(&t).ok())
+                    {
+                        Some(r) if status.success() => {
+                            let row = &r.rows[0];
+                            let reason = row.get("reason").and_then(|v| v.as_str()).unwrap_or("");
+                            let t = row
+                                .get("t_reached")
+                                .and_then(|v| v.as_f64())
+                                .unwrap_or(f64::NAN);
+                            let wall = row
+                                .get("wall_s")
+                                .and_then(|v| v.as_f64())
+                                .unwrap_or(f64::NAN);
+                            format!(
+                                "{}: {} at t = {t:.2}, {wall:.1} s",
+                                cell.file_stem(),
+                                if reason.is_empty() {
+                                    "ran to T"
+                                } else {
+                                    reason
+                                }
+                            )
+                        }
+                        _ => {
+                            // no result: the process failed; record it as a cell that crashed
+                            let message = format!(
+                                "the cell's process ended with {status} without a result (log: {})",
+                                a.out.join(format!("{}.log", cell.file_stem())).display()
+                            );
+                            crashed.push(failure_row(&cell, Reason::Crashed, &message));
+                            format!("{}: crashed ({status})", cell.file_stem())
+                        }
+                    };
+                    let progress = format!(
+                        "[{done}/{total}] {} running, {:.0} s",
+                        running.len(),
+                        started.elapsed().as_secs_f64()
+                    );
+                    if terminal {
+                        eprint!("\r\x1b[2K{progress}  {line}");
+                    } else {
+                        eprintln!("{progress}  {line}");
+                    }
+                }
+                None => i += 1,
+            }
+        }
+        if !finished {
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+    }
+    if terminal {
+        eprintln!();
+    }
+    // the grid's cells only (the folder may hold others from another grid)
+    let files: Vec<PathBuf> = cells.iter().map(json_of).filter(|p| p.exists()).collect();
+    let mut merged = if files.is_empty() {
+        result_of(&[])
+    } else {
+        merge_paths(&files)?
+    };
+    suites::stability_map::merge_rows(&mut merged, &result_of(&crashed));
+    suites::stability_map::sort_rows(&mut merged);
+    let path = a.out.join(format!("{}.json", suites::stability_map::NAME));
+    write_result(&path, &merged)?;
+    eprintln!(
+        "{} in {:.0} s; merged into {} (`eulerfsi report --with {}`)",
+        summary_line(&merged),
+        started.elapsed().as_secs_f64(),
+        path.display(),
+        path.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod sweep_tests {
+    use super::*;
+    use clap::Parser;
+
+    /// `sweep cell` as the binary parses it.
+    #[derive(clap::Parser)]
+    struct CellCommand {
+        #[command(flatten)]
+        cell: SweepCellArgs,
+    }
+
+    /// Splits a command line as a POSIX shell does for the quoting `shell_quote` writes
+    /// (plain words and single-quoted ones).
+    fn shell_words(line: &str) -> Vec<String> {
+        let (mut words, mut word, mut quoted, mut any) = (Vec::new(), String::new(), false, false);
+        for c in line.chars() {
+            match c {
+                '\'' => {
+                    quoted = !quoted;
+                    any = true;
+                }
+                ' ' if !quoted => {
+                    if any || !word.is_empty() {
+                        words.push(std::mem::take(&mut word));
+                    }
+                    any = false;
+                }
+                _ => word.push(c),
+            }
+        }
+        if any || !word.is_empty() {
+            words.push(word);
+        }
+        words
+    }
+
+    /// Every line of the quick and nightly plans is `EXE sweep cell stability-map …` whose
+    /// options parse back into the cell it was planned for, each with its own JSON file.
+    #[test]
+    fn every_plan_line_parses_back_into_its_cell() {
+        use suites::stability_map::{plan_lines, scene_t_end, Cell, Grid};
+        for profile in Profile::ALL {
+            let grid = Grid::of(profile);
+            let dir = Path::new("/tmp/a dir/cells");
+            let lines = plan_lines(&grid, "/opt/eu lerfsi", dir);
+            let cells = grid.cells();
+            assert_eq!(lines.len(), cells.len());
+            let mut files = std::collections::BTreeSet::new();
+            for (line, cell) in lines.iter().zip(&cells) {
+                let words = shell_words(line);
+                assert_eq!(
+                    words[..4],
+                    ["/opt/eu lerfsi", "sweep", "cell", "stability-map"]
+                );
+                let parsed = CellCommand::try_parse_from(
+                    std::iter::once("cell").chain(words[3..].iter().map(String::as_str)),
+                )
+                .unwrap_or_else(|e| panic!("{line}: {e}"))
+                .cell;
+                let back = Cell {
+                    scene: parsed.scene.clone(),
+                    dt: parsed.dt,
+                    shear_modulus: parsed.shear_modulus,
+                    v_wall: parsed.v_wall,
+                    level: parsed.level,
+                    formulation: parsed.formulation.clone(),
+                    reinit: parsed.reinit.clone(),
+                    t_end: parsed.t_end.unwrap_or_else(|| scene_t_end(&parsed.scene)),
+                    check_every: parsed.check_every,
+                };
+                assert_eq!(&back, cell, "{line}");
+                let json = parsed.json.unwrap();
+                assert!(json.starts_with(dir), "{line}");
+                assert!(files.insert(json), "two cells share a file: {line}");
+            }
+        }
+    }
+
+    #[test]
+    fn bad_grid_options_are_one_line_errors() {
+        let args = |f: &dyn Fn(&mut SweepGridArgs)| {
+            let mut a = SweepGridArgs {
+                suite: "stability-map".into(),
+                profile: Profile::Quick,
+                scene: Vec::new(),
+                dt: Vec::new(),
+                shear_modulus: Vec::new(),
+                v_wall: Vec::new(),
+                level: None,
+                formulation: Vec::new(),
+                reinit: Vec::new(),
+                t_end: None,
+                check_every: None,
+            };
+            f(&mut a);
+            a.grid()
+        };
+        assert!(args(&|_| {}).is_ok());
+        assert!(args(&|a| a.suite = "area-table".into())
+            .unwrap_err()
+            .starts_with("unknown sweep `area-table`"));
+        assert!(args(&|a| a.dt = vec![-1.0])
+            .unwrap_err()
+            .starts_with("--dt:"));
+        assert!(args(&|a| a.level = Some("4..2".into()))
+            .unwrap_err()
+            .starts_with("--level:"));
+        assert!(args(&|a| a.scene = vec!["dfg-2d1".into()])
+            .unwrap_err()
+            .starts_with("--scene:"));
+        assert_eq!(parse_level_list("3..5").unwrap(), vec![3, 4, 5]);
+        assert_eq!(parse_level_list("2,4").unwrap(), vec![2, 4]);
     }
 }

@@ -52,6 +52,9 @@ enum Command {
     /// Run a scene (built-in name or scene file): VTK output and a CSV/JSON time series;
     /// exit 3 when a step cannot be solved.
     Run(cli::RunArgs),
+    /// A suite's grid of independent runs (stability-map): `plan` prints one command per
+    /// cell, `cell` runs one, `run -j N` runs them here, `merge` joins their results.
+    Sweep(cli::SweepArgs),
 }
 
 fn main() -> ExitCode {
@@ -72,6 +75,7 @@ fn main() -> ExitCode {
         } => cli::export_matrix(level, &out, &problem),
         Command::Scenes => cli::list_scenes(),
         Command::Run(args) => cli::run_scene(&args),
+        Command::Sweep(args) => cli::sweep(&args),
     };
     match outcome {
         Ok(code) => code,

@@ -151,7 +151,22 @@ pub fn run(req: &ReportRequest) -> Result<ReportOutcome, Box<dyn std::error::Err
             results.extend(companions);
         }
     }
+    // a folder stands for its `*.json` results (the cells of `eulerfsi sweep run`)
+    let mut with = Vec::new();
     for path in &req.with {
+        if path.is_dir() {
+            let mut files: Vec<PathBuf> = std::fs::read_dir(path)
+                .map_err(|e| format!("--with {}: cannot read: {e}", path.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|x| x == "json"))
+                .collect();
+            files.sort();
+            with.extend(files);
+        } else {
+            with.push(path.clone());
+        }
+    }
+    for path in &with {
         let text = std::fs::read_to_string(path)
             .map_err(|e| format!("--with {}: cannot read: {e}", path.display()))?;
         let other = SuiteResult::from_json(&text)

@@ -302,7 +302,25 @@ struct Outputs<'a> {
     /// End the run after this many steps (counted from the start of the run a checkpoint
     /// continues), as a stop signal would.
     stop_after: Option<usize>,
+    /// The check of the level set after every step ([`run_monitored`]).
+    monitor: Option<LevelSetMonitor<'a>>,
 }
+
+/// What a [`LevelSetMonitor`] sees of a solid (or transport) model's state: the nodal
+/// level set on its mesh, at time `t` after `steps` steps.
+pub struct LevelSetView<'v> {
+    pub mesh: &'v QuadMesh,
+    pub dofs: &'v DofMap,
+    pub phi: &'v [f64],
+    pub t: f64,
+    pub steps: usize,
+}
+
+/// A check of the level set, called on the initial state and after every step; a message
+/// stops the run there as a failed step does (the state and its row are kept: the run
+/// reached that time). The cells of the stability map stop on area loss, |∇φ| or a broken
+/// interface with it, so that a cell that has failed costs nothing more.
+pub type LevelSetMonitor<'m> = &'m dyn Fn(&LevelSetView) -> Option<String>;
 
 impl<'a> Outputs<'a> {
     /// The VTK collection (unless `[output] vtk = false`) and what the diagnostics need.
@@ -324,6 +342,7 @@ impl<'a> Outputs<'a> {
             fine: needs_fine.then(|| CellGeometry::new(mesh, QuadratureRule::gauss_square(5))),
             rho: scene.file.physics.rho,
             stop_after: None,
+            monitor: None,
         })
     }
 
@@ -677,6 +696,8 @@ struct Hooks<'h, S> {
     diagnostics: &'h dyn Fn(&S, &Outputs) -> Vec<f64>,
     vtk: &'h dyn Fn(&S, &mut Outputs) -> Result<(), RunError>,
     finite: &'h dyn Fn(&S) -> bool,
+    /// The scene's [`LevelSetMonitor`] on the state (flow models: none).
+    check: &'h dyn Fn(&S, &Outputs) -> Option<String>,
 }
 
 /// The tracker of each solid's shape when the scene asks for `type = "solids"` (it keeps
@@ -718,12 +739,14 @@ where
     let solver = &mut recording;
     let mut schedule = OutputSchedule::new(outputs.scene, state.time_state().t);
     let mut dt = ts.dt;
+    let mut monitored = None;
     match resume {
         None => {
             let t0 = state.time_state().t;
             let mut row = vec![t0, 0.0, 0.0, 0.0];
             row.extend((hooks.diagnostics)(state, outputs));
             series.push(row)?;
+            monitored = (hooks.check)(state, outputs);
         }
         Some(body) => {
             resume_state(state, body.state, body.jacobian, solver, plan)?;
@@ -756,8 +779,8 @@ where
     let mut last_written = state.time_state().steps;
     let span = ts.t_end - ts.t_start;
     let tol = 1e-9 * ts.dt;
-    let mut failure = None;
-    while state.time_state().t < ts.t_end - tol {
+    let mut failure = monitored;
+    while failure.is_none() && state.time_state().t < ts.t_end - tol {
         if let Some(signal) = crate::output::stop_requested() {
             series.interrupted = Some(signal);
             break;
@@ -831,6 +854,9 @@ where
             (hooks.vtk)(state, outputs)?;
             plan.write(state, dt, &schedule, series, solver, false)?;
             last_written = steps;
+        }
+        if let Some(reason) = (hooks.check)(state, outputs) {
+            failure = Some(reason);
         }
         pb.set_position((1000.0 * (t - ts.t_start) / span) as u64);
         pb.set_message(format!(
@@ -1036,7 +1062,18 @@ fn check_points(scene: &Scene, mesh: &QuadMesh) -> Result<(), RunError> {
 
 /// Runs `scene` at its level (after overrides), writing into `opts.out`.
 pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
-    run_until(scene, opts, None)
+    run_until(scene, opts, None, None)
+}
+
+/// [`run`] with `monitor` checking the level set after every step (the solid and
+/// transport models; a flow model has none and runs as [`run`]): the first message it
+/// returns ends the run as a failure, at the time of that step.
+pub fn run_monitored(
+    scene: &Scene,
+    opts: &RunOptions,
+    monitor: LevelSetMonitor,
+) -> Result<RunSummary, RunError> {
+    run_until(scene, opts, None, Some(monitor))
 }
 
 /// [`run`], ended after `steps` steps as a stop signal ends it (files finished, checkpoint
@@ -1047,13 +1084,14 @@ pub fn run_stopping_after(
     opts: &RunOptions,
     steps: usize,
 ) -> Result<RunSummary, RunError> {
-    run_until(scene, opts, Some(steps))
+    run_until(scene, opts, Some(steps), None)
 }
 
 fn run_until(
     scene: &Scene,
     opts: &RunOptions,
     stop_after: Option<usize>,
+    monitor: Option<LevelSetMonitor>,
 ) -> Result<RunSummary, RunError> {
     let start = Instant::now();
     let mesh = scene.coarse_mesh.refined(scene.level());
@@ -1097,6 +1135,7 @@ fn run_until(
     let resume = resume.as_ref().map(|(p, l)| (*p, l));
     let mut outputs = Outputs::new(scene, &mesh, opts)?;
     outputs.stop_after = stop_after;
+    outputs.monitor = monitor;
     let pb = progress_bar(scene, opts);
     let summary = match (&scene.elastic, &scene.transport, &scene.time) {
         (Some(model), _, Some(ts)) => {
@@ -1290,6 +1329,7 @@ fn run_flow(
         diagnostics: &diagnostics,
         vtk: &vtk,
         finite: &finite,
+        check: &|_, _| None,
     };
     let failure = time_loop(
         &flow,
@@ -1395,10 +1435,22 @@ fn run_elastic(
         })
     };
     let finite = |s: &FluidSolidState| s.is_finite();
+    let check = |s: &FluidSolidState, o: &Outputs| {
+        o.monitor.and_then(|m| {
+            m(&LevelSetView {
+                mesh: s.mesh(),
+                dofs: s.dofs(),
+                phi: s.phi(),
+                t: s.base.t,
+                steps: s.base.steps,
+            })
+        })
+    };
     let hooks = Hooks {
         diagnostics: &diagnostics,
         vtk: &vtk,
         finite: &finite,
+        check: &check,
     };
     let failure = time_loop(
         &flow,
@@ -1480,10 +1532,22 @@ fn run_transport(
         })
     };
     let finite = |s: &TransportState| s.base.x.iter().all(|v| v.is_finite());
+    let check = |s: &TransportState, o: &Outputs| {
+        o.monitor.and_then(|m| {
+            m(&LevelSetView {
+                mesh: o.mesh,
+                dofs: s.base.dofs(),
+                phi: s.phi(),
+                t: s.base.t,
+                steps: s.base.steps,
+            })
+        })
+    };
     let hooks = Hooks {
         diagnostics: &diagnostics,
         vtk: &vtk,
         finite: &finite,
+        check: &check,
     };
     let failure = time_loop(
         &problem,

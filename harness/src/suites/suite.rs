@@ -99,6 +99,9 @@ pub struct SuiteOptions {
     pub elastic: ElasticOptions,
     /// Coarse mesh of the DFG suites.
     pub dfg_mesh: Option<DfgChannelMesh>,
+    /// The report profile that asked for this run (None: `eulerfsi verify`); the
+    /// stability map runs the profile's grid.
+    pub profile: Option<Profile>,
 }
 
 impl Default for SuiteOptions {
@@ -117,6 +120,7 @@ impl Default for SuiteOptions {
             krylov: None,
             elastic: ElasticOptions::default(),
             dfg_mesh: None,
+            profile: None,
         }
     }
 }
@@ -143,6 +147,7 @@ impl SuiteOptions {
             repeats: plan.repeats,
             solver: plan.solver.clone(),
             verbose: plan.verbose,
+            profile: Some(plan.profile),
             ..Self::default()
         }
     }

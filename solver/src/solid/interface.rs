@@ -812,6 +812,76 @@ pub fn shape_measures(line: &Polyline, r0: f64) -> Option<ShapeMeasures> {
     })
 }
 
+/// The pieces of the interface, counted by kind: what tells an intact set of solids (one
+/// outer curve per solid, nothing else) from a broken one (a solid split in two, a bubble of
+/// fluid inside it, a piece of {φ < 0} entering from the domain boundary: thesis §4.2.2's
+/// "intrusions").
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CurveCounts {
+    /// Closed curves with the solid inside (counter-clockwise: the segments have the solid
+    /// on their left), one per connected solid.
+    pub outer: usize,
+    /// Closed curves with fluid inside (clockwise): holes in a solid.
+    pub holes: usize,
+    /// Chains that end on the domain boundary (or at an unmatched end).
+    pub open: usize,
+}
+
+/// Counts the interface curves of `lines` ([`interface_polylines`]) by kind; degenerate
+/// closed curves (fewer than 3 points or no enclosed area) are not counted.
+pub fn count_curves(lines: &[Polyline]) -> CurveCounts {
+    let mut c = CurveCounts::default();
+    for l in lines {
+        if !l.closed {
+            c.open += 1;
+            continue;
+        }
+        if l.points.len() < 3 {
+            continue;
+        }
+        // twice the signed area (shoelace): > 0 counter-clockwise
+        let twice_area: f64 = l.edges().map(|(p, q)| p[0] * q[1] - q[0] * p[1]).sum();
+        if twice_area > 0.0 {
+            c.outer += 1;
+        } else if twice_area < 0.0 {
+            c.holes += 1;
+        }
+    }
+    c
+}
+
+/// The smallest and largest |∇φ| on the interface: the physical gradient of the Q2 field at
+/// both ends of every zero-level segment (`subdivisions` sub-cells per cell edge), in the
+/// segment's own cell. A signed distance has |∇φ| = 1 there; the value leaving a band
+/// around 1 is the usual trigger of a reinitialisation (Sussman, Smereka & Osher 1994).
+/// `None` when φ has no zero level.
+pub fn interface_gradient_range(
+    mesh: &QuadMesh,
+    dofs: &DofMap,
+    phi: &[f64],
+    subdivisions: usize,
+) -> Option<(f64, f64)> {
+    let segments = zero_level_segments(mesh, dofs, phi, subdivisions);
+    let mut range: Option<(f64, f64)> = None;
+    for s in &segments {
+        let cell = CellLevelSet::new(mesh, dofs, phi, s.cell);
+        for r in [s.ref_a, s.ref_b] {
+            let (_, _, grad) = map_point(&cell.nodes, &q2::values(r), &q2::gradients(r));
+            let mut g = [0.0; 2];
+            for a in 0..9 {
+                g[0] += grad[a][0] * cell.phi[a];
+                g[1] += grad[a][1] * cell.phi[a];
+            }
+            let n = g[0].hypot(g[1]);
+            range = Some(match range {
+                None => (n, n),
+                Some((lo, hi)) => (lo.min(n), hi.max(n)),
+            });
+        }
+    }
+    range
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1081,5 +1151,50 @@ mod tests {
         let exact = 2.0 * (1.0f64 + 0.01).sqrt();
         assert!((lines[0].length() - exact).abs() < 1e-10);
         assert!(shape_measures(&lines[0], 0.5).is_none());
+    }
+
+    #[test]
+    fn curve_counts_tell_solids_holes_and_boundary_pieces_apart() {
+        let mesh = QuadMesh::square_pm1(4);
+        let dofs = DofMap::new(&mesh, &FieldSet::level_set());
+        let count = |f: &dyn Fn([f64; 2]) -> f64| {
+            count_curves(&interface_polylines(&mesh, &dofs, &nodal(&dofs, f), 4))
+        };
+        let one = CurveCounts {
+            outer: 1,
+            holes: 0,
+            open: 0,
+        };
+        assert_eq!(count(&circle), one);
+        // two disks
+        let two = count(&|p| ((p[0] + 0.5).hypot(p[1]) - 0.3).min((p[0] - 0.5).hypot(p[1]) - 0.25));
+        assert_eq!(two, CurveCounts { outer: 2, ..one });
+        // a ring 0.3 < r < 0.6: one solid with a hole
+        let ring = count(&|p| (p[0].hypot(p[1]) - 0.45).abs() - 0.15);
+        assert_eq!(ring, CurveCounts { holes: 1, ..one });
+        // the disk and a strip entering from the left side (x < −0.8)
+        let intrusion = count(&|p| circle(p).min(p[0] + 0.8));
+        assert_eq!(intrusion, CurveCounts { open: 1, ..one });
+        assert_eq!(count(&|_| 1.0), CurveCounts::default());
+    }
+
+    #[test]
+    fn interface_gradient_of_a_distance_is_one_and_scales() {
+        let mesh = QuadMesh::square_pm1(4);
+        let dofs = DofMap::new(&mesh, &FieldSet::level_set());
+        let (lo, hi) = interface_gradient_range(&mesh, &dofs, &nodal(&dofs, circle), 4).unwrap();
+        // the Q2 interpolant's gradient error, O(h²): 3.5e-3 at h = 1/8
+        assert!(
+            (lo - 1.0).abs() < 1e-2 && (hi - 1.0).abs() < 1e-2,
+            "{lo} {hi}"
+        );
+        // φ = 3·(r − 0.5) + 0.4·(r − 0.5)²: |∇φ| = 3 on r = 0.5
+        let stretched = |p: [f64; 2]| 3.0 * circle(p) + 0.4 * circle(p).powi(2);
+        let (lo, hi) = interface_gradient_range(&mesh, &dofs, &nodal(&dofs, stretched), 4).unwrap();
+        assert!(
+            (lo - 3.0).abs() < 3e-2 && (hi - 3.0).abs() < 3e-2,
+            "{lo} {hi}"
+        );
+        assert!(interface_gradient_range(&mesh, &dofs, &nodal(&dofs, |_| 1.0), 4).is_none());
     }
 }
