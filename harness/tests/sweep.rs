@@ -153,6 +153,9 @@ fn a_tiny_grid_runs_as_processes_and_merges_one_row_per_cell() {
             "report",
             "--from",
             &merged_path,
+            // a folder of cells merges into the same suite's result without doubling rows
+            "--with",
+            &out_s,
             "--out",
             &report,
             "--baseline",
@@ -164,6 +167,11 @@ fn a_tiny_grid_runs_as_processes_and_merges_one_row_per_cell() {
     let md = std::fs::read_to_string(dir.join("report/README.md")).unwrap();
     assert!(md.contains("Stability map"), "{md}");
     assert!(md.contains("largest v_wall to T"), "{md}");
+    let table_rows = md
+        .lines()
+        .filter(|l| l.starts_with("| cylinder-shear | 3 |"))
+        .count();
+    assert_eq!(table_rows, 8, "{md}");
     let svg = std::fs::read_to_string(dir.join("report/plots/stability-map-cylinder-shear-L3.svg"))
         .unwrap();
     assert!(svg.contains("ran to T"));
