@@ -456,7 +456,7 @@ pub fn run_cell(cell: &Cell, verbose: bool) -> Result<CellRow, HarnessError> {
     let tracker = RefCell::new(SolidTracker::new(&disks, SUBDIVISIONS));
     let monitor = |v: &LevelSetView| -> Option<String> {
         let last_step = (v.t - cell.t_end).abs() <= 1e-9 * cell.dt;
-        if v.steps % cell.check_every != 0 && !last_step {
+        if !v.steps.is_multiple_of(cell.check_every) && !last_step {
             return None;
         }
         let mut w = watch.borrow_mut();
