@@ -28,7 +28,8 @@ use crate::fem::dofmap::DofMap;
 use crate::fem::element::Q2_NODES;
 use crate::fem::mesh::QuadMesh;
 use crate::solid::interface::{
-    solid_moments, zero_level_segments, AreaQuadrature, CellLevelSet, Segment,
+    interface_gradient_range, solid_moments, zero_level_segments, AreaQuadrature, CellLevelSet,
+    Segment,
 };
 use crate::solid::level_set::{
     phi_nodal, phi_nodal_mut, reinitialise, LevelSetError, ReinitReport, Reinitialisation,
@@ -397,37 +398,12 @@ pub fn correct_area(
     Ok(report)
 }
 
-/// |∇φ| at the midpoints of the zero-level segments: (min, max), None without interface.
-pub fn interface_gradient_range(
-    mesh: &QuadMesh,
-    dofs: &DofMap,
-    phi: &[f64],
-    subdivisions: usize,
-) -> Option<(f64, f64)> {
-    let segments = zero_level_segments(mesh, dofs, phi, subdivisions);
-    let cells = cut_cells(mesh, dofs, phi, &segments);
-    segments
-        .iter()
-        .map(|s| {
-            let mid = [
-                0.5 * (s.ref_a[0] + s.ref_b[0]),
-                0.5 * (s.ref_a[1] + s.ref_b[1]),
-            ];
-            let g = cells[&s.cell].gradient(mid);
-            g[0].hypot(g[1])
-        })
-        .fold(None, |acc, g| match acc {
-            None => Some((g, g)),
-            Some((lo, hi)) => Some((lo.min(g), hi.max(g))),
-        })
-}
-
 /// When the post-step reinitialisation is applied.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Trigger {
     /// Every k-th sub-step of the time scheme (k = 1: after every one).
     Every { k: usize },
-    /// When |∇φ| at the interface (segment midpoints) leaves [lo, hi], checked after every
+    /// When |∇φ| on the interface ([`interface_gradient_range`]) leaves [lo, hi], checked after every
     /// sub-step.
     GradientBand { lo: f64, hi: f64 },
 }
