@@ -15,6 +15,10 @@ use eulerfsi_harness::cli;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Threads of assembly and factorisation (rayon); the results do not depend on it.
+    /// Every figure of the report is a one-thread figure unless this is given.
+    #[arg(long, global = true, default_value_t = 1)]
+    threads: usize,
 }
 
 #[derive(Subcommand)]
@@ -49,6 +53,18 @@ enum Command {
     },
     /// List the built-in scenes.
     Scenes,
+    /// One cell of the `scaling` suite (run by the suite in a child process, so that its
+    /// peak memory is its own): prints its outcome as one JSON line.
+    #[command(hide = true)]
+    ScalingCell {
+        /// mms-stokes, mms-ns or cylinder-shear
+        #[arg(long)]
+        problem: String,
+        #[arg(long)]
+        solver: String,
+        #[arg(long)]
+        level: usize,
+    },
     /// Run a scene (built-in name or scene file): VTK output and a CSV/JSON time series;
     /// exit 3 when a step cannot be solved.
     Run(cli::RunArgs),
@@ -56,6 +72,10 @@ enum Command {
 
 fn main() -> ExitCode {
     let args = Cli::parse();
+    if let Err(e) = eulerfsi::threads::set(args.threads) {
+        eprintln!("error: --{e} (allowed: 1 to the number of cores)");
+        return ExitCode::from(2);
+    }
     let outcome = match args.command {
         Command::Verify(args) => cli::verify(&args),
         Command::Report(args) => cli::report(&args),
@@ -72,6 +92,16 @@ fn main() -> ExitCode {
         } => cli::export_matrix(level, &out, &problem),
         Command::Scenes => cli::list_scenes(),
         Command::Run(args) => cli::run_scene(&args),
+        Command::ScalingCell {
+            problem,
+            solver,
+            level,
+        } => eulerfsi_harness::suites::scaling::cell_command(&problem, &solver, level)
+            .map(|line| {
+                println!("{line}");
+                ExitCode::SUCCESS
+            })
+            .map_err(Into::into),
     };
     match outcome {
         Ok(code) => code,

@@ -6,6 +6,7 @@
 //!
 //! The modules, by layer (each depends only on the ones above it):
 //!
+//! * [`threads`] — the number of threads of assembly and factorisation (one by default);
 //! * [`sparse`] — the compressed-column matrix the assembly fills and the solvers factor;
 //! * [`fem`] — meshes and their refinement, coarse meshes, quadrature, the Q2 and P1disc
 //!   elements, the cell map, the fields of a model and their dof map, assembly, error norms,
@@ -36,4 +37,5 @@ pub mod linsolve;
 pub mod newton;
 pub mod solid;
 pub mod sparse;
+pub mod threads;
 pub mod time;

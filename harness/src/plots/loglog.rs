@@ -217,6 +217,52 @@ pub fn convergence_plots(
     Ok(out)
 }
 
+/// A log–log chart of measured series (e.g. time against the number of unknowns), with a
+/// dashed reference line x^s for each of `slopes`, anchored at the smallest x of all series
+/// (at the median y there, so the lines pass through the data). `None` if plotters fails.
+pub fn time_vs_n_svg(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+    slopes: &[f64],
+) -> Option<String> {
+    let mut lines: Vec<Line> = series
+        .iter()
+        .enumerate()
+        .map(|(i, (label, pts))| Line {
+            label: label.clone(),
+            color: PALETTE[i % PALETTE.len()],
+            marker: Some(MARKERS[(i / PALETTE.len()) % MARKERS.len()]),
+            points: pts.iter().copied().filter(drawable).collect(),
+        })
+        .collect();
+    let all: Vec<(f64, f64)> = lines.iter().flat_map(|l| l.points.clone()).collect();
+    let x0 = all.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+    let x1 = all.iter().map(|p| p.0).fold(0.0, f64::max);
+    if x1 > x0 {
+        let mut at_x0: Vec<f64> = all.iter().filter(|p| p.0 == x0).map(|p| p.1).collect();
+        at_x0.sort_by(|a, b| a.total_cmp(b));
+        let y0 = at_x0[at_x0.len() / 2];
+        for &s in slopes {
+            lines.push(Line {
+                label: format!("N^{}", slope_text(s)),
+                color: BLACK,
+                marker: None,
+                points: vec![(x0, y0), (x1, y0 * (x1 / x0).powf(s))],
+            });
+        }
+    }
+    render(
+        title,
+        x_label,
+        y_label,
+        &lines,
+        SeriesLabelPosition::UpperLeft,
+    )
+    .ok()
+}
+
 fn slope_text(s: f64) -> String {
     if s.fract() == 0.0 {
         format!("{}", s as i64)

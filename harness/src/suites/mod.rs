@@ -12,6 +12,7 @@ pub mod manufactured;
 pub mod mms;
 pub mod particle_races;
 pub mod rest_state;
+pub mod scaling;
 pub mod shear_sweeps;
 pub mod speed;
 pub mod suite;
@@ -25,7 +26,7 @@ pub use crate::common::{HarnessError, Levels};
 pub use crate::setups::cylinder_shear;
 
 /// Every suite, in the order of the report.
-pub static ALL: [&dyn Suite; 13] = [
+pub static ALL: [&dyn Suite; 14] = [
     &mms::MmsStokes,
     &mms::MmsNavierStokes,
     &lu_crosscheck::LuCrosscheck,
@@ -39,6 +40,7 @@ pub static ALL: [&dyn Suite; 13] = [
     &shear_sweeps::ShearSweeps,
     &particle_races::CouetteRace,
     &particle_races::TwoBallsShear,
+    &scaling::Scaling,
 ];
 
 /// The suite of this name.

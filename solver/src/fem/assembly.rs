@@ -4,12 +4,21 @@
 //! that gives, for every cell and every local (row, column) pair, the position of that entry
 //! in the CSC value array: filling the matrix then needs no search.
 //!
+//! With more than one thread ([`crate::threads`]) the cells are taken in rounds: the kernels
+//! of a round's cells are evaluated in parallel into per-cell buffers, then the buffers are
+//! added into the global residual and matrix serially, in cell order. Every global entry
+//! thus receives the same contributions in the same order as in the serial loop, so the
+//! result is bit-identical for any thread count (the kernels dominate the cost; the
+//! scatter is a few additions per local entry).
+//!
 //! Constrained dofs (Dirichlet values, the pinned pressure) are handled by row replacement:
 //! their rows receive no cell contributions, a one on the diagonal, and a zero residual —
 //! Newton starts from a vector that already satisfies the constraints, so every correction
 //! keeps them.
 
 use std::sync::Arc;
+
+use rayon::prelude::*;
 
 use crate::fem::cell_map::{CellGeometry, PointGeometry};
 use crate::fem::dofmap::DofMap;
@@ -45,7 +54,14 @@ pub struct Assembler {
     scatter: Vec<u32>,
     diagonal: Vec<usize>,
     constrained: Vec<bool>,
+    /// Threads of the cell loop; `None`: [`crate::threads::count`] at each call.
+    threads: Option<usize>,
 }
+
+/// Cells per thread in one round of the parallel cell loop: large enough that rayon's task
+/// overhead is small against the kernels, small enough that the round's local Jacobians
+/// (48² values per cell for the elastic model) stay in the caches' reach.
+const CELLS_PER_THREAD: usize = 128;
 
 impl Assembler {
     /// Builds the pattern, the scatter table and the geometry for the rule `rule`.
@@ -126,7 +142,13 @@ impl Assembler {
             scatter,
             diagonal,
             constrained: vec![false; n],
+            threads: None,
         }
+    }
+
+    /// Fixes the threads of the cell loop (`None`: [`crate::threads::count`] at each call).
+    pub fn set_threads(&mut self, threads: Option<usize>) {
+        self.threads = threads.map(|t| t.max(1));
     }
 
     pub fn n_dofs(&self) -> usize {
@@ -209,7 +231,8 @@ impl Assembler {
     }
 
     /// Gathers x (and `old`) for every cell, evaluates the kernel, and hands the local
-    /// residual (and Jacobian, when `want_jacobian`) to `sink` with the cell's global dofs.
+    /// residual (and Jacobian, when `want_jacobian`) to `sink` with the cell's global dofs,
+    /// in cell order whatever the number of threads.
     fn cell_loop(
         &self,
         kernel: &dyn CellKernel,
@@ -220,11 +243,61 @@ impl Assembler {
     ) {
         let nloc = self.dofs.local_len();
         assert_eq!(kernel.local_len(), nloc);
+        let nc = self.dofs.n_cells;
+        let threads = self.threads.unwrap_or_else(crate::threads::count);
+        let jlen = if want_jacobian { nloc * nloc } else { 0 };
+        if threads > 1 && nc >= 2 * CELLS_PER_THREAD {
+            // rounds of `round` cells: kernels in parallel, then the serial, ordered sink
+            let round = threads * CELLS_PER_THREAD;
+            let mut r_buf = vec![0.0; round * nloc];
+            let mut j_buf = vec![0.0; round * jlen];
+            for first in (0..nc).step_by(round) {
+                let cells = round.min(nc - first);
+                let evaluate = |(k, (r_loc, j_loc)): (usize, (&mut [f64], &mut [f64])),
+                                x_loc: &mut Vec<f64>,
+                                old_loc: &mut Vec<f64>| {
+                    let c = first + k;
+                    x_loc.clear();
+                    x_loc.extend(self.cell_dofs(c).iter().map(|&g| x[g]));
+                    self.gather(c, old, old_loc);
+                    r_loc.iter_mut().for_each(|v| *v = 0.0);
+                    j_loc.iter_mut().for_each(|v| *v = 0.0);
+                    let jac = want_jacobian.then_some(j_loc);
+                    kernel.evaluate(&self.context(c, old_loc), x_loc, r_loc, jac);
+                };
+                let scratch = || (Vec::with_capacity(nloc), Vec::with_capacity(nloc));
+                let r_cells = r_buf[..cells * nloc].par_chunks_mut(nloc);
+                if want_jacobian {
+                    r_cells
+                        .zip(j_buf[..cells * jlen].par_chunks_mut(jlen))
+                        .enumerate()
+                        .with_min_len(CELLS_PER_THREAD / 4)
+                        .for_each_init(scratch, |(xl, ol), item| evaluate(item, xl, ol));
+                } else {
+                    r_cells
+                        .enumerate()
+                        .with_min_len(CELLS_PER_THREAD / 4)
+                        .for_each_init(scratch, |(xl, ol), (k, r_loc)| {
+                            evaluate((k, (r_loc, &mut [])), xl, ol)
+                        });
+                }
+                for k in 0..cells {
+                    let c = first + k;
+                    sink(
+                        c,
+                        self.cell_dofs(c),
+                        &r_buf[k * nloc..(k + 1) * nloc],
+                        &j_buf[k * jlen..(k + 1) * jlen],
+                    );
+                }
+            }
+            return;
+        }
         let mut x_loc = vec![0.0; nloc];
         let mut r_loc = vec![0.0; nloc];
-        let mut j_loc = vec![0.0; if want_jacobian { nloc * nloc } else { 0 }];
+        let mut j_loc = vec![0.0; jlen];
         let mut old_loc = Vec::with_capacity(nloc);
-        for c in 0..self.dofs.n_cells {
+        for c in 0..nc {
             let ld = self.cell_dofs(c);
             for (k, &g) in ld.iter().enumerate() {
                 x_loc[k] = x[g];
@@ -321,4 +394,74 @@ pub(crate) fn relative_fd_mismatch(
         }
     }
     (worst / scale, r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fem::dofmap::FieldSet;
+    use crate::flow::navier_stokes::{NavierStokes, ViscousForm};
+
+    /// The parallel cell loop adds the same contributions in the same order as the serial
+    /// one, so residual and Jacobian agree bit for bit, with and without an old state, and
+    /// with a number of cells that is not a multiple of a round.
+    #[test]
+    fn parallel_assembly_is_bit_identical_to_the_serial_one() {
+        crate::threads::set(2).unwrap();
+        // level 5: 1024 cells, more than two rounds of 2 × 128 cells and a partial one
+        // (distorted, so that every cell's kernel differs)
+        let mesh = QuadMesh::distorted_unit_square(5);
+        let dofs = DofMap::new(&mesh, &FieldSet::flow());
+        let mut asm = Assembler::new(&mesh, dofs, QuadratureRule::gauss_square(3));
+        let n = asm.n_dofs();
+        asm.set_constrained(&[0, 7, n / 2]);
+        let x: Vec<f64> = (0..n)
+            .map(|i| ((i * 37 % 101) as f64 - 50.0) * 0.013)
+            .collect();
+        let old: Vec<f64> = (0..n)
+            .map(|i| ((i * 11 % 29) as f64 - 14.0) * 0.07)
+            .collect();
+        let f = |p: [f64; 2]| [p[0].sin(), p[1] * p[0]];
+        let kernel = NavierStokes {
+            theta: 0.5,
+            inv_dt: 3.0,
+            ..NavierStokes::steady(0.01, true, ViscousForm::Symmetric, Some(&f))
+        };
+        let assemble = |asm: &Assembler, old: &[f64]| {
+            let mut r = vec![0.0; n];
+            let mut jac = asm.new_matrix();
+            asm.residual_and_jacobian_with_old(&kernel, &x, old, &mut r, &mut jac);
+            let mut r_only = vec![0.0; n];
+            asm.residual_with_old(&kernel, &x, old, &mut r_only);
+            (r, jac.values, r_only)
+        };
+        for old in [&old[..], &[]] {
+            asm.set_threads(Some(1));
+            let serial = assemble(&asm, old);
+            asm.set_threads(Some(2));
+            let parallel = assemble(&asm, old);
+            asm.set_threads(Some(3));
+            let three = assemble(&asm, old);
+            // the residual of the Jacobian pass is the residual pass' (same kernel calls)
+            assert_eq!(serial.0, serial.2);
+            assert!(serial.1.iter().any(|&v| v != 0.0 && v != 1.0));
+            for other in [&parallel, &three] {
+                assert!(serial
+                    .0
+                    .iter()
+                    .zip(&other.0)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()));
+                assert!(serial
+                    .1
+                    .iter()
+                    .zip(&other.1)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()));
+                assert!(serial
+                    .2
+                    .iter()
+                    .zip(&other.2)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()));
+            }
+        }
+    }
 }

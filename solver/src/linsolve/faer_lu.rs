@@ -167,8 +167,8 @@ enum Numeric {
     Supernodal(supernodal::SupernodalLu<usize, f64>),
 }
 
-/// Sparse LU from faer. Single-threaded unless [`FaerLu::with_threads`] is used (the
-/// benchmarks compare one thread against one thread).
+/// Sparse LU from faer, on [`crate::threads::count`] threads when built (one by default;
+/// [`FaerLu::with_threads`] overrides it, the benchmarks compare one thread against one).
 pub struct FaerLu {
     ordering: Ordering,
     par: Par,
@@ -208,7 +208,7 @@ impl FaerLu {
     pub fn with_ordering(ordering: Ordering) -> Self {
         Self {
             ordering,
-            par: Par::Seq,
+            par: crate::threads::faer_par(),
             probe: true,
             relax: None,
             force_supernodal: None,
