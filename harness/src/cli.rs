@@ -26,7 +26,8 @@ pub type CliResult = Result<ExitCode, Box<dyn std::error::Error>>;
 pub struct VerifyArgs {
     /// Suite name (`eulerfsi suites` lists them: mms-stokes, mms-ns, lu-crosscheck,
     /// theta-order, dfg-2d1, dfg-2d2, jacobian-check, rest-state, levelset-area, area-table,
-    /// shear-sweeps).
+    /// shear-sweeps, couette-race, two-balls-shear, scaling; `scaling` takes `--solver all`
+    /// or a comma-separated list).
     pub suite: String,
     /// Refinement levels, `A..B` inclusive.
     #[arg(long)]
@@ -360,8 +361,12 @@ impl ReportArgs {
         plan.verbose = self.verbose;
         let mut notes = vec![
             format!(
-                "Linear solver of the MMS suites: `{}`, one thread.",
-                self.solver
+                "Linear solver of the MMS suites: `{}`, {}.",
+                self.solver,
+                match eulerfsi::threads::count() {
+                    1 => "one thread".to_string(),
+                    n => format!("{n} threads (`--threads {n}`)"),
+                }
             ),
             format!("UMFPACK's BLAS: {}.", lu_crosscheck::blas_note()),
         ];

@@ -422,26 +422,28 @@ mod tests {
             .map(|i| ((i * 11 % 29) as f64 - 14.0) * 0.07)
             .collect();
         let f = |p: [f64; 2]| [p[0].sin(), p[1] * p[0]];
-        let kernel = NavierStokes {
+        let steady = NavierStokes::steady(0.01, true, ViscousForm::Symmetric, Some(&f));
+        let theta_step = NavierStokes {
             theta: 0.5,
             inv_dt: 3.0,
             ..NavierStokes::steady(0.01, true, ViscousForm::Symmetric, Some(&f))
         };
-        let assemble = |asm: &Assembler, old: &[f64]| {
+        let assemble = |asm: &Assembler, kernel: &NavierStokes, old: &[f64]| {
             let mut r = vec![0.0; n];
             let mut jac = asm.new_matrix();
-            asm.residual_and_jacobian_with_old(&kernel, &x, old, &mut r, &mut jac);
+            asm.residual_and_jacobian_with_old(kernel, &x, old, &mut r, &mut jac);
             let mut r_only = vec![0.0; n];
-            asm.residual_with_old(&kernel, &x, old, &mut r_only);
+            asm.residual_with_old(kernel, &x, old, &mut r_only);
             (r, jac.values, r_only)
         };
-        for old in [&old[..], &[]] {
+        // a θ-step (reads the old state) and the steady operator (no old state)
+        for (kernel, old) in [(&theta_step, &old[..]), (&steady, &[])] {
             asm.set_threads(Some(1));
-            let serial = assemble(&asm, old);
+            let serial = assemble(&asm, kernel, old);
             asm.set_threads(Some(2));
-            let parallel = assemble(&asm, old);
+            let parallel = assemble(&asm, kernel, old);
             asm.set_threads(Some(3));
-            let three = assemble(&asm, old);
+            let three = assemble(&asm, kernel, old);
             // the residual of the Jacobian pass is the residual pass' (same kernel calls)
             assert_eq!(serial.0, serial.2);
             assert!(serial.1.iter().any(|&v| v != 0.0 && v != 1.0));
