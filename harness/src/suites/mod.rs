@@ -12,6 +12,7 @@ pub mod manufactured;
 pub mod mms;
 pub mod particle_races;
 pub mod rest_state;
+pub mod scaling;
 pub mod shear_sweeps;
 pub mod speed;
 pub mod stability_map;
@@ -26,7 +27,7 @@ pub use crate::common::{HarnessError, Levels};
 pub use crate::setups::cylinder_shear;
 
 /// Every suite, in the order of the report.
-pub static ALL: [&dyn Suite; 14] = [
+pub static ALL: [&dyn Suite; 15] = [
     &mms::MmsStokes,
     &mms::MmsNavierStokes,
     &lu_crosscheck::LuCrosscheck,
@@ -41,6 +42,7 @@ pub static ALL: [&dyn Suite; 14] = [
     &particle_races::CouetteRace,
     &particle_races::TwoBallsShear,
     &stability_map::StabilityMap,
+    &scaling::Scaling,
 ];
 
 /// The suite of this name.
