@@ -638,8 +638,6 @@ impl Suite for Scaling {
     fn description(&self) -> &'static str {
         "Time per Newton step, iterations and peak memory against N (Stokes, Navier–Stokes, cylinder-shear) for faer, UMFPACK and multigrid"
     }
-    /// Quick: levels 3..5 (seconds); nightly: the full ranges, under the memory
-    /// budget.
     /// Quick: levels 3..4 (seconds; level 5 costs a minute or two on a loaded machine, mostly
     /// its cylinder-shear cells); nightly: 3..9, cells that cannot fit in memory skipped.
     fn runs(&self, plan: &ReportPlan) -> Vec<SuiteOptions> {
