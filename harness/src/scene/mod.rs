@@ -99,8 +99,8 @@ use std::path::{Path, PathBuf};
 
 use eulerfsi::fem::mesh::QuadMesh;
 use eulerfsi::flow::navier_stokes::ViscousForm;
+use eulerfsi::solid::level_set::redistance::{AreaCorrection, ReinitSchedule, Trigger};
 use eulerfsi::solid::level_set::{Disk, Reinitialisation, Stabilisation};
-use eulerfsi::solid::redistance::{AreaCorrection, ReinitSchedule, Trigger};
 use eulerfsi::time::scheme::TimeScheme;
 use serde::{Deserialize, Deserializer};
 

@@ -32,7 +32,7 @@ use eulerfsi::newton::{JacobianUpdate, KrylovSettings, NewtonSettings};
 use eulerfsi::solid::fluid_solid::{FluidSolidFlow, FluidSolidState, PhysicalPressure};
 use eulerfsi::solid::interface::interface_gradient_range;
 use eulerfsi::solid::interface::{solid_shape, SolidShape};
-use eulerfsi::solid::redistance::ReinitStats;
+use eulerfsi::solid::level_set::redistance::ReinitStats;
 use eulerfsi::solid::solids::{SolidTracker, SolidsShape};
 use eulerfsi::solid::transport::{TransportProblem, TransportState};
 use eulerfsi::time::stepper::{self, Restorable, SolveStats, ThetaProblem};

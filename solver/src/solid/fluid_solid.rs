@@ -34,11 +34,11 @@ use crate::linsolve::faer_lu::FaerLu;
 use crate::linsolve::LinearSolver;
 use crate::newton::{NewtonReport, NewtonSettings};
 use crate::solid::elastic::{min_eigenvalue, solid_heaviside, FluidSolid, Formulation, StressForm};
+use crate::solid::level_set::redistance::{ReinitSchedule, ReinitStats, Reinitialiser};
 use crate::solid::level_set::{
     boundary_normals, signed_distance_to_disks, with_periodic_images, Disk, LevelSetError,
     LevelSetTransport, Reinitialisation, Stabilisation, TransportKernel, TransportOptions,
 };
-use crate::solid::redistance::{ReinitSchedule, ReinitStats, Reinitialiser};
 use crate::time::scheme::TimeScheme;
 use crate::time::stepper::{self, Restorable, SavedTimeState, StepError, ThetaProblem, TimeState};
 

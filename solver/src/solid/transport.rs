@@ -13,11 +13,11 @@ use crate::fem::assembly::CellKernel;
 use crate::fem::dofmap::{Field, FieldSet};
 use crate::fem::mesh::QuadMesh;
 use crate::newton::NewtonSettings;
+use crate::solid::level_set::redistance::{ReinitSchedule, Reinitialiser};
 use crate::solid::level_set::{
     boundary_normals, signed_distance_to_disks, with_periodic_images, Disk, LevelSetError,
     Reinitialisation, Stabilisation, TransportKernel, Velocity,
 };
-use crate::solid::redistance::{ReinitSchedule, Reinitialiser};
 use crate::time::scheme::TimeScheme;
 use crate::time::stepper::{Restorable, SavedTimeState, StepError, ThetaProblem, TimeState};
 

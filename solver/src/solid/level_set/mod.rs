@@ -28,13 +28,17 @@
 //! make spurious solid within a quarter turn of the rotation test, which the held inflow
 //! prevents. The scenes keep the solid away from the boundary.
 
+// The redistancings and the schedule of reinitialisation: a sub-module, since they use the
+// level set's own items (φ's dofs, the brute-force distance) and it uses them.
+pub mod redistance;
+
+use self::redistance::{ReinitSchedule, Reinitialiser};
 use crate::fem::assembly::{Assembler, CellContext, CellKernel};
 use crate::fem::dofmap::{DofMap, Field, FieldDofs, FieldSet, LocalLayout};
 use crate::fem::mesh::QuadMesh;
 use crate::fem::quadrature::QuadratureRule;
 use crate::linsolve::{LinearSolver, LinearSolverError};
 use crate::solid::interface::zero_level_segments;
-use crate::solid::redistance::{self, ReinitSchedule, Reinitialiser};
 use crate::sparse::CscMatrix;
 
 /// The name of the level-set field in a dof map.
@@ -425,11 +429,11 @@ pub enum Reinitialisation {
     /// Clipping (thesis §4.2.2, Fig. 59): φ held at ±band outside the band |φ| < band.
     Clipping { band: f64 },
     /// Brute-force redistancing with the nearest segment from an R*-tree over the
-    /// segments, O(N log M) ([`crate::solid::redistance::nearest_segment_distance_fast`]);
+    /// segments, O(N log M) ([`redistance::nearest_segment_distance_fast`]);
     /// the same values as `BruteForce`.
     FastBruteForce { subdivisions: usize },
     /// The band of cut cells as `FastBruteForce`, the other nodes by fast marching on the
-    /// Q2 node lattice, O(N log N) ([`crate::solid::redistance::fast_marching`]).
+    /// Q2 node lattice, O(N log N) ([`redistance::fast_marching`]).
     FastMarching { subdivisions: usize },
 }
 
@@ -473,7 +477,7 @@ pub struct ReinitReport {
     pub segments: usize,
     /// Nodes whose value changed.
     pub changed: usize,
-    /// Whether the schedule's trigger fired ([`crate::solid::redistance::Reinitialiser`]).
+    /// Whether the schedule's trigger fired ([`redistance::Reinitialiser`]).
     pub fired: bool,
 }
 
