@@ -667,7 +667,7 @@ fn bad_elastic_inputs_name_the_key() {
         ),
         (
             ELASTIC.replace("[[diagnostics]]", "[level-set]\nreinitialisation = \"redistance\"\n[[diagnostics]]"),
-            "scenes/x.toml: level-set.reinitialisation: unknown reinitialisation \"redistance\"; expected one of none, brute-force, clipping, implicit",
+            "scenes/x.toml: level-set.reinitialisation: unknown reinitialisation \"redistance\"; expected one of none, brute-force, fast-brute-force, fast-marching, clipping, implicit",
         ),
         (
             ELASTIC.replace("radius = 0.5", "radius = 0.5\nradii = 1"),
