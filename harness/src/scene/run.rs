@@ -292,6 +292,16 @@ struct LevelSetColumns {
     reinit: ReinitStats,
 }
 
+impl LevelSetColumns {
+    /// |∇φ| on the interface of `phi` and the reinitialisations' cost so far.
+    fn of(mesh: &QuadMesh, dofs: &DofMap, phi: &[f64], reinit: ReinitStats) -> Self {
+        Self {
+            gradient: interface_gradient_range(mesh, dofs, phi, INTERFACE_SUBDIVISIONS),
+            reinit,
+        }
+    }
+}
+
 /// What a VTK step writes of a state.
 struct VtkView<'v> {
     dofs: &'v DofMap,
@@ -334,6 +344,11 @@ pub struct LevelSetView<'v> {
 pub type LevelSetMonitor<'m> = &'m dyn Fn(&LevelSetView) -> Option<String>;
 
 impl<'a> Outputs<'a> {
+    /// The level-set monitor's verdict on a state ([`run_monitored`]); `None` without one.
+    fn check(&self, v: &LevelSetView) -> Option<String> {
+        self.monitor.and_then(|m| m(v))
+    }
+
     /// The VTK collection (unless `[output] vtk = false`) and what the diagnostics need.
     fn new(scene: &'a Scene, mesh: &'a QuadMesh, opts: &RunOptions) -> Result<Self, RunError> {
         let pvd = if scene.file.output.vtk {
@@ -1435,10 +1450,9 @@ fn run_elastic(
             .as_ref()
             .map(|t| t.borrow_mut().measure(s.mesh(), s.dofs(), s.phi()));
         let pressure = |p: [f64; 2]| flow.physical_pressure_at(s, p);
-        let level_set = tracker.as_ref().map(|_| LevelSetColumns {
-            gradient: interface_gradient_range(s.mesh(), s.dofs(), s.phi(), INTERFACE_SUBDIVISIONS),
-            reinit: s.reinit_stats(),
-        });
+        let level_set = tracker
+            .as_ref()
+            .map(|_| LevelSetColumns::of(s.mesh(), s.dofs(), s.phi(), s.reinit_stats()));
         o.diagnostics(&StateView {
             dofs: s.dofs(),
             x: &s.base.x,
@@ -1461,14 +1475,12 @@ fn run_elastic(
     };
     let finite = |s: &FluidSolidState| s.is_finite();
     let check = |s: &FluidSolidState, o: &Outputs| {
-        o.monitor.and_then(|m| {
-            m(&LevelSetView {
-                mesh: s.mesh(),
-                dofs: s.dofs(),
-                phi: s.phi(),
-                t: s.base.t,
-                steps: s.base.steps,
-            })
+        o.check(&LevelSetView {
+            mesh: s.mesh(),
+            dofs: s.dofs(),
+            phi: s.phi(),
+            t: s.base.t,
+            steps: s.base.steps,
         })
     };
     let hooks = Hooks {
@@ -1538,15 +1550,9 @@ fn run_transport(
         let solids = tracker
             .as_ref()
             .map(|t| t.borrow_mut().measure(o.mesh, s.base.dofs(), s.phi()));
-        let level_set = tracker.as_ref().map(|_| LevelSetColumns {
-            gradient: interface_gradient_range(
-                o.mesh,
-                s.base.dofs(),
-                s.phi(),
-                INTERFACE_SUBDIVISIONS,
-            ),
-            reinit: s.reinitialiser.stats,
-        });
+        let level_set = tracker
+            .as_ref()
+            .map(|_| LevelSetColumns::of(o.mesh, s.base.dofs(), s.phi(), s.reinitialiser.stats));
         o.diagnostics(&StateView {
             dofs: s.base.dofs(),
             x: &s.base.x,
@@ -1569,14 +1575,12 @@ fn run_transport(
     };
     let finite = |s: &TransportState| s.base.x.iter().all(|v| v.is_finite());
     let check = |s: &TransportState, o: &Outputs| {
-        o.monitor.and_then(|m| {
-            m(&LevelSetView {
-                mesh: o.mesh,
-                dofs: s.base.dofs(),
-                phi: s.phi(),
-                t: s.base.t,
-                steps: s.base.steps,
-            })
+        o.check(&LevelSetView {
+            mesh: o.mesh,
+            dofs: s.base.dofs(),
+            phi: s.phi(),
+            t: s.base.t,
+            steps: s.base.steps,
         })
     };
     let hooks = Hooks {
