@@ -24,6 +24,7 @@ use crate::linsolve::condensation::{CellBlocks, StaticCondensation};
 use crate::linsolve::multigrid;
 use crate::linsolve::node_ordering::DofNodes;
 use crate::linsolve::{solver_for_layout, LinearSolver, LinearSolverError};
+use crate::newton::OperatorScaling;
 
 /// Why a discretisation could not be set up.
 #[derive(Debug, thiserror::Error)]
@@ -141,6 +142,30 @@ impl Discretisation {
         if self.pinned_pressure.is_some() {
             shift_pressure_to_zero_mean_in(&self.assembler, self.pressure_basis, x);
         }
+    }
+
+    /// The scalings under which the factorisation of a θ-step Jacobian of step size k_f
+    /// serves one of step size k = k_f / r ([`OperatorScaling`]; exact for the Stokes part
+    /// when k_f θ_f = k θ): D_r = r on the rows of the time-dependent fields (every field
+    /// but the pressure), D_c = 1/r on the pressure columns. A constrained row is a unit row
+    /// eᵢ in both Jacobians, so it takes D_r = 1/D_c(i) there.
+    pub fn operator_scaling(&self, r: f64) -> OperatorScaling {
+        let n = self.n_dofs();
+        let pressure = self.dofs().get(Field::P).map(|f| f.range());
+        let is_pressure = |i: usize| pressure.as_ref().is_some_and(|p| p.contains(&i));
+        let (mut rhs, mut solution) = (vec![1.0 / r; n], vec![1.0; n]);
+        for i in 0..n {
+            let d_c = if is_pressure(i) { 1.0 / r } else { 1.0 };
+            solution[i] = 1.0 / d_c;
+            rhs[i] = if self.assembler.is_constrained(i) {
+                d_c
+            } else if is_pressure(i) {
+                1.0
+            } else {
+                1.0 / r
+            };
+        }
+        OperatorScaling { rhs, solution }
     }
 }
 

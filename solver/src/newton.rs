@@ -187,6 +187,46 @@ pub struct JacobianCache {
     pub factorisations: usize,
     /// Krylov iterations run on the cached factorisations so far.
     pub linear_iterations: usize,
+    /// Diagonal scalings under which the kept factorisation is that of the current
+    /// operator (or closer to it); applied around every solve with it.
+    scaling: Option<OperatorScaling>,
+}
+
+/// Diagonal scalings D_r, D_c with J ≈ D_r J_f D_c between the current Jacobian J and the
+/// factored one J_f, so that J⁻¹ ≈ D_c⁻¹ J_f⁻¹ D_r⁻¹: stored as the two inverses, applied to
+/// the right-hand side (`rhs` = D_r⁻¹) and to the solution (`solution` = D_c⁻¹).
+///
+/// A θ-step's Jacobian is (1/k)(M + kθA) in the rows of the time-dependent fields, with the
+/// pressure columns and rows (Bᵀ, B) free of k and θ. Two operators with the same kθ (the
+/// three Fractional-Step-θ sub-steps, Glowinski's α, β are chosen so that θkα = θ′kβ;
+/// Crank–Nicolson after Rannacher's two backward Euler half steps) therefore differ exactly
+/// by D_r = r on the time-dependent rows, D_c = 1/r on the pressure columns, r = k_f/k, for
+/// the Stokes part; their factorisation is shared (Turek 1999, §3.2, makes the same point
+/// for the FS-θ scheme's operators).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OperatorScaling {
+    pub rhs: Vec<f64>,
+    pub solution: Vec<f64>,
+}
+
+impl OperatorScaling {
+    /// The identity when `None`; otherwise solves with the kept factorisation under the
+    /// scaling: v ← D_c⁻¹ J_f⁻¹ D_r⁻¹ v.
+    fn solve(
+        scaling: Option<&OperatorScaling>,
+        solver: &mut dyn LinearSolver,
+        v: &mut [f64],
+    ) -> Result<(), LinearSolverError> {
+        match scaling {
+            None => solver.solve_in_place(v),
+            Some(s) => {
+                v.iter_mut().zip(&s.rhs).for_each(|(x, d)| *x *= d);
+                solver.solve_in_place(v)?;
+                v.iter_mut().zip(&s.solution).for_each(|(x, d)| *x *= d);
+                Ok(())
+            }
+        }
+    }
 }
 
 impl JacobianCache {
@@ -201,6 +241,11 @@ impl JacobianCache {
     /// preconditioner but not renewed merely because chord steps with it contract slowly.
     pub fn set_foreign(&mut self, foreign: bool) {
         self.foreign = foreign;
+    }
+    /// The scalings to apply around the kept factorisation for the next solve (`None`: it
+    /// is used as it is). A fresh factorisation drops them.
+    pub fn set_scaling(&mut self, scaling: Option<OperatorScaling>) {
+        self.scaling = scaling;
     }
     pub fn is_valid(&self) -> bool {
         self.valid
@@ -398,7 +443,7 @@ pub fn solve_with_cache(
             let t = Instant::now();
             let out = fgmres(
                 &|v, y| jac.mul_vec(v, y),
-                &mut |v| solver.solve_in_place(v),
+                &mut |v| OperatorScaling::solve(cache.scaling.as_ref(), solver, v),
                 &b,
                 &mut delta,
                 &GmresSettings {
@@ -439,6 +484,7 @@ pub fn solve_with_cache(
             cache.factorisations += 1;
             cache.valid = true;
             cache.foreign = false;
+            cache.scaling = None;
             // with the fresh factorisation chord steps are worth trying again
             chord_ok = contraction.is_some();
             previous = Some((res, 0.0));
@@ -447,7 +493,8 @@ pub fn solve_with_cache(
             // δ = −M⁻¹ R: exact for a fresh factorisation, a chord step otherwise
             let t = Instant::now();
             delta.iter_mut().zip(&r).for_each(|(d, v)| *d = -v);
-            solver.solve_in_place(&mut delta).map_err(linear(k))?;
+            OperatorScaling::solve(cache.scaling.as_ref(), solver, &mut delta)
+                .map_err(linear(k))?;
             report.solve_s += t.elapsed().as_secs_f64();
             // an iterative solver's own iterations (multigrid), beside FGMRES' on a kept LU
             report.linear_iterations += solver.iterations();

@@ -264,6 +264,22 @@ fn an_fs_flow_with_exact_newton_restarted_half_way_ends_bit_identical() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Fractional-Step-θ with chord steps: one factorisation serves the sub-steps of every
+/// (kᵢ, θᵢ), scaled (`newton::OperatorScaling`), so the checkpoint keeps it with the operator
+/// it was made for, and the scaling of the next sub-step is derived again from the two.
+#[test]
+fn an_fs_flow_with_its_kept_jacobian_restarted_half_way_ends_bit_identical() {
+    let _serial = one_at_a_time();
+    let load = channel(&["time.scheme=\"fs\"", "output.every=4"]);
+    let (dir, ckpt, _) = restart_is_bit_identical("fs-chord", &load, 4, false);
+    let body: Body<SavedTimeState> = checkpoint::read(&ckpt).unwrap().body().unwrap();
+    assert!(
+        body.jacobian.is_some(),
+        "the FS checkpoint with chord steps keeps the Jacobian"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// `[time.adaptive]`: the step size of the next step (the controller's proposal) and the
 /// next output time of `[output] dt` come from the checkpoint.
 #[test]

@@ -163,19 +163,44 @@ mod tests {
     use crate::newton::{JacobianUpdate, KrylovSettings};
 
     /// A few Fractional-Step-θ steps of a driven cavity flow (ν = 0.01) with exact Newton,
-    /// chord steps (their factorisation dropped at every sub-step) and Krylov acceleration
-    /// (the factorisation kept across sub-steps as the preconditioner).
+    /// chord steps and Krylov acceleration (the last two keep their factorisation across
+    /// the sub-steps, scaled, `newton::OperatorScaling`); `convection = false` makes it a
+    /// Stokes flow.
     fn cavity(jacobian: JacobianUpdate) -> (Vec<f64>, usize, usize) {
         let mesh = QuadMesh::unit_square(3);
-        // a regularised lid (zero at the corners and on the other walls), switched on
-        let lid = |p: [f64; 2], t: f64| {
-            let bump = 16.0 * p[0] * p[0] * (1.0 - p[0]) * (1.0 - p[0]);
-            [(1.0 - (-20.0 * t).exp()) * bump * p[1].powi(4), 0.0]
-        };
-        let flow = UnsteadyFlow {
+        let flow = cavity_flow(&mesh, jacobian, true);
+        let mut state = flow.start(&mesh, &|_| [0.0, 0.0], 0.0).unwrap();
+        let mut lu = crate::discretisation::linear_solver("faer+sc", state.dofs()).unwrap();
+        for _ in 0..4 {
+            flow.step(&mut state, 0.05, lu.as_mut()).unwrap();
+        }
+        assert_eq!(state.stats.factorisations, state.jacobian.factorisations);
+        assert_eq!(
+            state.stats.linear_iterations,
+            state.jacobian.linear_iterations
+        );
+        (
+            state.x,
+            state.stats.factorisations,
+            state.stats.linear_iterations,
+        )
+    }
+
+    /// A regularised lid (zero at the corners and on the other walls), switched on.
+    fn lid(p: [f64; 2], t: f64) -> [f64; 2] {
+        let bump = 16.0 * p[0] * p[0] * (1.0 - p[0]) * (1.0 - p[0]);
+        [(1.0 - (-20.0 * t).exp()) * bump * p[1].powi(4), 0.0]
+    }
+
+    fn cavity_flow(
+        mesh: &QuadMesh,
+        jacobian: JacobianUpdate,
+        convection: bool,
+    ) -> UnsteadyFlow<'_> {
+        UnsteadyFlow {
             rho: 1.0,
             nu: 0.01,
-            convection: true,
+            convection,
             viscous: ViscousForm::Gradient,
             forcing: None,
             boundary: mesh
@@ -195,45 +220,77 @@ mod tests {
                 ..NewtonSettings::default()
             },
             discontinuities: Vec::new(),
-        };
-        let mut state = flow.start(&mesh, &|_| [0.0, 0.0], 0.0).unwrap();
-        let mut lu = crate::discretisation::linear_solver("faer+sc", state.dofs()).unwrap();
-        for _ in 0..4 {
-            flow.step(&mut state, 0.05, lu.as_mut()).unwrap();
         }
-        assert_eq!(state.stats.factorisations, state.jacobian.factorisations);
-        assert_eq!(
-            state.stats.linear_iterations,
-            state.jacobian.linear_iterations
+    }
+
+    /// The Jacobians of the Fractional-Step-θ sub-steps (θk, α) and (θ′k, β) of a Stokes
+    /// flow differ exactly by the diagonal scalings of `Discretisation::operator_scaling`
+    /// (θkα = θ′kβ), constrained rows included: J₂ = D_r J₁ D_c entry by entry.
+    #[test]
+    fn fractional_step_jacobians_differ_by_the_operator_scaling() {
+        let mesh = QuadMesh::unit_square(2);
+        let flow = cavity_flow(&mesh, JacobianUpdate::EveryStep, false);
+        let state = flow.start(&mesh, &|_| [0.0, 0.0], 0.0).unwrap();
+        let n = state.disc.n_dofs();
+        let x: Vec<f64> = (0..n)
+            .map(|i| ((i * 37 % 101) as f64) / 101.0 - 0.5)
+            .collect();
+        let subs = TimeScheme::FractionalStep.substeps(0.1);
+        let jacobian = |(k, theta): (f64, f64)| {
+            flow.with_kernel(k, theta, 0.0, k, &mut |kernel| {
+                let mut r = vec![0.0; n];
+                let mut j = state.assembler().new_matrix();
+                state
+                    .assembler()
+                    .residual_and_jacobian_with_old(kernel, &x, &x, &mut r, &mut j);
+                j.to_dense()
+            })
+        };
+        let (j1, j2) = (jacobian(subs[0]), jacobian(subs[1]));
+        let s = state.disc.operator_scaling(subs[0].0 / subs[1].0);
+        let scale = j2.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        let mut worst = 0.0f64;
+        for i in 0..n {
+            for j in 0..n {
+                let scaled = j1[i][j] / s.rhs[i] / s.solution[j];
+                worst = worst.max((scaled - j2[i][j]).abs());
+            }
+        }
+        assert!(
+            worst <= 1e-12 * scale,
+            "max |D_r J₁ D_c − J₂| = {worst:e} (scale {scale:e})"
         );
-        (
-            state.x,
-            state.stats.factorisations,
-            state.stats.linear_iterations,
-        )
+        // and the scaling is not the identity: without it the two differ at O(1)
+        let unscaled = (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i, j)))
+            .map(|(i, j)| (j1[i][j] - j2[i][j]).abs())
+            .fold(0.0, f64::max);
+        assert!(unscaled > 0.1 * scale, "{unscaled:e}");
     }
 
     #[test]
-    fn krylov_keeps_one_factorisation_across_fractional_step_substeps() {
+    fn fractional_step_substeps_share_one_factorisation() {
         let (exact, f_exact, _) = cavity(JacobianUpdate::EveryStep);
-        let (_, f_chord, _) = cavity(JacobianUpdate::WhileContracting { contraction: 0.5 });
-        let (x, f_krylov, iters) = cavity(JacobianUpdate::Krylov(KrylovSettings::default()));
-        // chord steps refactorise at least at every change of sub-step (8 of 12 sub-steps)
-        assert!(f_chord >= 8, "{f_chord}");
+        let (x_chord, f_chord, _) = cavity(JacobianUpdate::WhileContracting { contraction: 0.5 });
+        let (x_krylov, f_krylov, _) = cavity(JacobianUpdate::Krylov(KrylovSettings::default()));
+        // 12 sub-steps with 8 changes of (kᵢ, θᵢ): one factorisation serves them all while
+        // the chord steps contract (it used to be renewed at every change)
+        assert!(f_chord < 8 && f_chord < f_exact, "{f_chord} vs {f_exact}");
         assert!(
-            f_krylov < f_chord && f_krylov < f_exact,
-            "{f_krylov} vs {f_chord}, {f_exact}"
+            f_krylov < 8 && f_krylov < f_exact,
+            "{f_krylov} vs {f_exact}"
         );
-        assert!(iters > 0);
-        let diff = exact
-            .iter()
-            .zip(&x)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
         let scale = exact.iter().map(|a| a.abs()).fold(0.0, f64::max);
-        assert!(
-            diff <= 1e-8 * scale,
-            "max |x − x_exact| = {diff:e} (scale {scale:e})"
-        );
+        for x in [&x_chord, &x_krylov] {
+            let diff = exact
+                .iter()
+                .zip(x)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                diff <= 1e-8 * scale,
+                "max |x − x_exact| = {diff:e} (scale {scale:e})"
+            );
+        }
     }
 }

@@ -273,7 +273,6 @@ pub fn step<P: ThetaProblem>(
     } else {
         scheme.substeps(k)
     };
-    let single = substeps.len() == 1;
     let mut reports = Vec::with_capacity(substeps.len());
     for (ki, theta) in substeps {
         let (t_old, t_new) = {
@@ -283,7 +282,7 @@ pub fn step<P: ThetaProblem>(
         let old = state.time_state().x.clone();
         {
             let ts = state.time_state_mut();
-            if ts.extrapolate && single && problem.may_extrapolate() {
+            if ts.extrapolate && problem.may_extrapolate() {
                 if let Some((prev, k_prev)) = &ts.previous {
                     let s = ki / k_prev;
                     for (x, p) in ts.x.iter_mut().zip(prev) {
@@ -294,18 +293,30 @@ pub fn step<P: ThetaProblem>(
         }
         problem.prepare(state, t_new);
         let ts = state.time_state_mut();
-        // With Krylov acceleration the factorisation is kept across operators: FGMRES solves
-        // with the current Jacobian and needs the old LU only as a preconditioner, so a new
-        // step size (adaptive Δt) or θ (the Fractional-Step-θ sub-steps) costs a few Krylov
-        // iterations instead of a factorisation.
+        // The kept factorisation is of the operator (k_f, θ_f). With k_f θ_f = kᵢ θᵢ it is
+        // the current operator's up to diagonal scalings (`OperatorScaling`: every
+        // Fractional-Step-θ sub-step, Crank–Nicolson after the backward Euler start-up), so
+        // it is used as the current one's: chord steps, renewed when they stop contracting.
+        // Otherwise (a new step size of the adaptive Δt, a retried step) it is kept only with
+        // Krylov acceleration, scaled to match the mass term, as the preconditioner of
+        // FGMRES, which solves with the current Jacobian: a new step size costs a few Krylov
+        // iterations instead of a factorisation. Without Krylov it is dropped: chord steps
+        // with a factorisation of another step size would inflate the Newton counts that
+        // the adaptive step control reads.
         let krylov = matches!(problem.newton().jacobian, JacobianUpdate::Krylov(_));
-        if krylov {
-            ts.jacobian.set_foreign(ts.operator != Some((ki, theta)));
-        } else if ts.operator != Some((ki, theta)) {
+        let kept = ts.operator.filter(|_| ts.jacobian.is_valid());
+        let scaled = kept.filter(|&(kf, tf)| {
+            (kf, tf) != (ki, theta) && (krylov || same_up_to_scaling(kf, tf, ki, theta))
+        });
+        if kept.is_some() && scaled.is_none() && kept != Some((ki, theta)) {
             ts.jacobian.invalidate();
-            ts.operator = Some((ki, theta));
         }
-        let rep = problem.with_kernel(ki, theta, t_old, t_new, &mut |kernel| {
+        ts.jacobian
+            .set_scaling(scaled.map(|(kf, _)| ts.disc.operator_scaling(kf / ki)));
+        ts.jacobian
+            .set_foreign(scaled.is_some_and(|(kf, tf)| !same_up_to_scaling(kf, tf, ki, theta)));
+        let factorisations = ts.jacobian.factorisations;
+        let result = problem.with_kernel(ki, theta, t_old, t_new, &mut |kernel| {
             let mut system = StepSystem {
                 asm: &ts.disc.assembler,
                 kernel,
@@ -318,13 +329,15 @@ pub fn step<P: ThetaProblem>(
                 problem.newton(),
                 &mut ts.jacobian,
             )
-        })?;
-        if krylov && rep.factorisations > 0 {
+        });
+        // whatever the outcome, a factorisation made in the solve is of this operator
+        if ts.jacobian.factorisations > factorisations {
             ts.operator = Some((ki, theta));
         }
+        let rep = result?;
         ts.disc.normalise_pressure(&mut ts.x);
         ts.stats.add(&rep);
-        ts.previous = (ts.extrapolate && single).then(|| (old.clone(), ki));
+        ts.previous = ts.extrapolate.then(|| (old.clone(), ki));
         problem.after_substep(state, &old, ki, theta)?;
         let ts = state.time_state_mut();
         ts.t = t_new;
@@ -338,6 +351,12 @@ pub fn step<P: ThetaProblem>(
     }
     state.time_state_mut().steps += 1;
     Ok(reports)
+}
+
+/// Whether the θ-step Jacobians of (k_f, θ_f) and (k, θ) differ by diagonal scalings only
+/// (the same kθ, [`crate::newton::OperatorScaling`]).
+fn same_up_to_scaling(k_f: f64, theta_f: f64, k: f64, theta: f64) -> bool {
+    (k_f * theta_f - k * theta).abs() <= 1e-12 * (k * theta).abs()
 }
 
 /// One θ sub-step as a nonlinear system: the kernel reads the state before the step from
