@@ -39,10 +39,15 @@
 //! it is of another operator. At a fixed step size this is exactly the chord method above,
 //! which is then the cheapest (a chord step costs one triangular solve and one residual, a
 //! Newton–Krylov step a Jacobian assembly, about five residuals, and an FGMRES iteration or
-//! more: dfg-2d2 scene, level 1, Crank–Nicolson, t ≤ 2: 3.1 s with chord steps, 4.2 s
-//! Newton–Krylov, 14.6 s exact Newton); where the operator changes, at every
-//! Fractional-Step-θ sub-step or adaptive step, it saves the refactorisation (same run,
-//! Fractional-Step-θ: 17.6 s with chord steps, 401 factorisations; 8.3 s, 3).
+//! more). The same holds where the operator changes only by diagonal scalings
+//! ([`OperatorScaling`]: the Fractional-Step-θ sub-steps), where the kept factorisation is
+//! used as the current one's. Measured together (dfg-2d2 scene, level 1, t ≤ 2, one thread,
+//! a loaded machine): Crank–Nicolson 4.7 s with chord steps (45 factorisations), 5.8 s
+//! Newton–Krylov; Fractional-Step-θ 8.9 s with chord steps on one factorisation scaled across
+//! its sub-steps, 13.0 s Newton–Krylov (before the scaling, chord steps refactorised at
+//! every sub-step: 401 factorisations, 17.6 s on a quiet machine). Where the step size
+//! changes otherwise (adaptive Δt) FGMRES on the kept factorisation saves the
+//! refactorisation.
 
 use std::time::Instant;
 

@@ -95,13 +95,24 @@ impl Default for MultigridSettings {
 }
 
 /// The solver names of the multigrid (`crate::discretisation::linear_solver`): `mg` is FGMRES
-/// preconditioned by one V(2,2)-cycle, `mg-cycles` the V-cycles alone.
-pub const NAMES: [&str; 2] = ["mg", "mg-cycles"];
+/// preconditioned by one V(2,2)-cycle, `mg-w` by one W(2,2)-cycle, `mg-cycles` the V-cycles
+/// alone.
+///
+/// The W-cycle is what keeps the iteration count level-independent on the all-Dirichlet
+/// Stokes problem, whose pinned pressure the V-cycle corrects ever worse (FGMRES to 1e-8,
+/// `examples/multigrid.rs`: V(2,2) 7, 8, 9, 10, 12 iterations at levels 3–7, W(2,2) 7, 7,
+/// 7, 8, 8 and 8 at level 8, for about the V-cycle's time per solve, since the coarse
+/// levels are cheap in 2D).
+pub const NAMES: [&str; 3] = ["mg", "mg-w", "mg-cycles"];
 
 /// The settings a multigrid solver name stands for ([`NAMES`]).
 pub fn settings_by_name(name: &str) -> Option<MultigridSettings> {
     match name {
         "mg" => Some(MultigridSettings::default()),
+        "mg-w" => Some(MultigridSettings {
+            gamma: 2,
+            ..MultigridSettings::default()
+        }),
         "mg-cycles" => Some(MultigridSettings {
             mode: MgMode::Cycles,
             ..MultigridSettings::default()
