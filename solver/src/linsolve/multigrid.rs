@@ -1024,6 +1024,39 @@ mod tests {
         (d / n).sqrt()
     }
 
+    /// The `mg-w` W-cycle keeps FGMRES' iteration count on the pinned Stokes Jacobian the
+    /// same from level to level (the V-cycle's grows by one or two per level there, see
+    /// [`NAMES`]), and reaches the LU solution.
+    #[test]
+    fn a_w_cycle_keeps_the_pinned_stokes_iterations_level_independent() {
+        let (mut counts, mut v_counts) = (Vec::new(), Vec::new());
+        for level in 3..=5 {
+            let (dofs, jac, b) = system(level, false, false);
+            let mut lu = crate::discretisation::linear_solver("faer", &dofs).unwrap();
+            lu.factor(&jac).unwrap();
+            let mut direct = b.clone();
+            lu.solve_in_place(&mut direct).unwrap();
+            let mut mg = crate::discretisation::linear_solver("mg-w", &dofs).unwrap();
+            mg.factor(&jac).unwrap();
+            let mut x = b.clone();
+            mg.solve_in_place(&mut x).unwrap();
+            let d = rel_diff(&x, &direct);
+            assert!(d < 1e-8, "level {level}: |x − x_LU|/|x_LU| = {d:e}");
+            counts.push(mg.iterations());
+            // the V-cycle beside it, for the message
+            let mut v = crate::discretisation::linear_solver("mg", &dofs).unwrap();
+            v.factor(&jac).unwrap();
+            let mut xv = b.clone();
+            v.solve_in_place(&mut xv).unwrap();
+            v_counts.push(v.iterations());
+        }
+        let (lo, hi) = (counts.iter().min().unwrap(), counts.iter().max().unwrap());
+        assert!(
+            hi - lo <= 1 && *hi <= 15,
+            "FGMRES iterations at levels 3–5: W-cycle {counts:?}, V-cycle {v_counts:?}"
+        );
+    }
+
     /// FGMRES with a V(2,2)-cycle reaches the LU solution, with few iterations, on the
     /// pinned Stokes and Navier–Stokes Jacobians; the `mg` name builds it.
     #[test]
