@@ -555,11 +555,12 @@ pub struct NewtonTable {
     /// preconditioned by the kept factorisation, refactorising when FGMRES needs more than
     /// this many iterations; 0 = off (exact Newton, or chord steps with `jacobian-reuse`).
     /// With `jacobian-reuse` too, chord steps come first while they contract by that
-    /// factor, and FGMRES replaces the refactorisation after a change of Δt or θ.
+    /// factor, and FGMRES replaces the refactorisation after a change of Δt (the
+    /// Fractional-Step-θ sub-steps keep the factorisation, scaled, with or without Krylov).
     #[serde(default = "NewtonTable::default_krylov")]
     pub krylov: usize,
     /// Start each step's Newton from the linear extrapolation of the last two states (the
-    /// flow models, one-sub-step schemes).
+    /// flow models; the last two sub-step states for Fractional-Step-θ).
     #[serde(default)]
     pub extrapolate: bool,
 }

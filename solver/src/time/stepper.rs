@@ -88,8 +88,9 @@ pub struct TimeState {
     /// (kᵢ, θᵢ) of the operator the kept factorisation belongs to.
     operator: Option<(f64, f64)>,
     /// Start Newton from the linear extrapolation xⁿ + (k/kₚ)(xⁿ − xⁿ⁻¹) of the last two
-    /// states instead of xⁿ (one-sub-step schemes only): its error is O(k²) instead of
-    /// O(k), which saves Newton iterations, most with a reused Jacobian. Off by default.
+    /// states instead of xⁿ (for Fractional-Step-θ the last two sub-step states, kₚ the last
+    /// sub-step): its error is O(k²) instead of O(k), which saves Newton iterations, most
+    /// with a reused Jacobian. Off by default.
     pub extrapolate: bool,
     /// xⁿ⁻¹ and the step size that led from it to xⁿ, for the extrapolation.
     previous: Option<(Vec<f64>, f64)>,
