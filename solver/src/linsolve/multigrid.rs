@@ -126,7 +126,10 @@ pub fn settings_by_name(name: &str) -> Option<MultigridSettings> {
 struct Csr {
     n_cols: usize,
     ptr: Vec<usize>,
-    idx: Vec<usize>,
+    /// Column indices as u32: the smoother and the residuals stream the rows of A once or
+    /// more per sweep and are bound by memory traffic, which 4-byte indices cut by a quarter
+    /// (12 instead of 16 bytes per entry); a level has far fewer than 2³² dofs.
+    idx: Vec<u32>,
     val: Vec<f64>,
 }
 
@@ -135,9 +138,14 @@ impl Csr {
         self.ptr.len() - 1
     }
     fn row(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
-        (self.ptr[i]..self.ptr[i + 1]).map(move |k| (self.idx[k], self.val[k]))
+        let r = self.ptr[i]..self.ptr[i + 1];
+        self.idx[r.clone()]
+            .iter()
+            .zip(&self.val[r])
+            .map(|(&j, &v)| (j as usize, v))
     }
     fn from_rows(n_cols: usize, rows: Vec<Vec<(usize, f64)>>) -> Self {
+        assert!(u32::try_from(n_cols).is_ok(), "{n_cols} columns");
         let mut m = Csr {
             n_cols,
             ptr: vec![0],
@@ -146,7 +154,7 @@ impl Csr {
         for mut r in rows {
             r.sort_by_key(|e| e.0);
             for (j, v) in r {
-                m.idx.push(j);
+                m.idx.push(j as u32);
                 m.val.push(v);
             }
             m.ptr.push(m.idx.len());
@@ -451,12 +459,13 @@ fn to_csr(a: &CscMatrix) -> Csr {
         ptr[i + 1] += ptr[i];
     }
     let mut next = ptr.clone();
-    let mut idx = vec![0; ri.len()];
+    assert!(u32::try_from(n).is_ok(), "{n} columns");
+    let mut idx = vec![0u32; ri.len()];
     let mut val = vec![0.0; ri.len()];
     for j in 0..n {
         for k in cp[j]..cp[j + 1] {
             let i = ri[k];
-            idx[next[i]] = j;
+            idx[next[i]] = j as u32;
             val[next[i]] = a.values[k];
             next[i] += 1;
         }
@@ -620,10 +629,14 @@ impl Levels {
         }
     }
 
-    /// One cycle on level `l` for A_l x = b, from the x given.
+    /// One cycle on level `l` for A_l x = b, from the x given. `work` holds the buffers of
+    /// level l and the coarser ones (`work[0]` is level l's), kept from one cycle to the next:
+    /// allocating them in every cycle costs the page faults of the fresh memory, 15–20 % of
+    /// a cycle at level 7.
     fn cycle(
         &self,
         coarse_lu: &mut FaerLu,
+        work: &mut [CycleWork],
         l: usize,
         x: &mut [f64],
         b: &[f64],
@@ -635,29 +648,32 @@ impl Levels {
         for _ in 0..self.settings.pre_smoothing {
             self.vanka(l, x, b, false);
         }
-        let mut r = vec![0.0; x.len()];
+        let (w, deeper) = work.split_first_mut().expect("one buffer set per level");
         let (cf, cc) = (&self.ops[l].constrained, &self.ops[l + 1].constrained);
         let (p, pt) = (&self.hierarchy.p[l], &self.hierarchy.pt[l]);
+        w.r.resize(x.len(), 0.0);
         for _ in 0..self.settings.gamma {
-            self.residual(l, x, b, &mut r);
-            let mut bc = vec![0.0; pt.n_rows()];
-            for (j, v) in bc.iter_mut().enumerate() {
+            self.residual(l, x, b, &mut w.r);
+            w.bc.clear();
+            w.bc.resize(pt.n_rows(), 0.0);
+            for (j, v) in w.bc.iter_mut().enumerate() {
                 if !cc[j] {
                     *v = pt
                         .row(j)
                         .filter(|&(i, _)| !cf[i])
-                        .map(|(i, w)| w * r[i])
+                        .map(|(i, wt)| wt * w.r[i])
                         .sum();
                 }
             }
-            let mut xc = vec![0.0; bc.len()];
-            self.cycle(coarse_lu, l + 1, &mut xc, &bc)?;
+            w.xc.clear();
+            w.xc.resize(pt.n_rows(), 0.0);
+            self.cycle(coarse_lu, deeper, l + 1, &mut w.xc, &w.bc)?;
             for (i, xi) in x.iter_mut().enumerate() {
                 if !cf[i] {
                     *xi += p
                         .row(i)
                         .filter(|&(j, _)| !cc[j])
-                        .map(|(j, w)| w * xc[j])
+                        .map(|(j, wt)| wt * w.xc[j])
                         .sum::<f64>();
                 }
             }
@@ -706,9 +722,20 @@ impl Levels {
     }
 }
 
+/// The buffers of one level of a cycle: its residual, the restricted residual and the
+/// coarse correction.
+#[derive(Debug, Clone, Default)]
+struct CycleWork {
+    r: Vec<f64>,
+    bc: Vec<f64>,
+    xc: Vec<f64>,
+}
+
 /// Geometric multigrid as a linear solver (see the module documentation).
 pub struct Multigrid {
     levels: Levels,
+    /// One buffer set per level but the coarsest, reused by every cycle.
+    work: Vec<CycleWork>,
     /// The fine matrix, for FGMRES' products.
     fine: Option<CscMatrix>,
     coarse_patterns: Vec<Arc<SparsityPattern>>,
@@ -731,6 +758,7 @@ impl Multigrid {
             fine: None,
             coarse_patterns: Vec::new(),
             coarse_lu: FaerLu::new(),
+            work: Vec::new(),
             timings: SolverTimings::default(),
             last_iterations: 0,
             last_history: Vec::new(),
@@ -834,6 +862,8 @@ impl LinearSolver for Multigrid {
         let tol = settings.rel_tol * bnorm;
         let levels = &self.levels;
         let lu = &mut self.coarse_lu;
+        let work = &mut self.work;
+        work.resize(levels.hierarchy.n_levels(), CycleWork::default());
         let history = &mut self.last_history;
         let outcome: Result<usize, usize> = if bnorm == 0.0 {
             Ok(0)
@@ -846,7 +876,7 @@ impl LinearSolver for Multigrid {
                         if k == settings.max_iterations {
                             break Err(k);
                         }
-                        levels.cycle(lu, 0, &mut x, &b)?;
+                        levels.cycle(lu, work, 0, &mut x, &b)?;
                         k += 1;
                         levels.residual(0, &x, &b, &mut r);
                         let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -860,12 +890,14 @@ impl LinearSolver for Multigrid {
                     }
                 }
                 MgMode::Fgmres => {
+                    let mut bv = Vec::with_capacity(b.len());
                     let out = fgmres(
                         &|v, y| fine.mul_vec(v, y),
                         &mut |v: &mut [f64]| {
-                            let bv = v.to_vec();
+                            bv.clear();
+                            bv.extend_from_slice(v);
                             v.iter_mut().for_each(|e| *e = 0.0);
-                            levels.cycle(lu, 0, v, &bv)
+                            levels.cycle(lu, work, 0, v, &bv)
                         },
                         &b,
                         &mut x,
