@@ -630,9 +630,9 @@ impl Levels {
     }
 
     /// One cycle on level `l` for A_l x = b, from the x given. `work` holds the buffers of
-    /// level l and the coarser ones (`work[0]` is level l's), kept from one cycle to the next:
-    /// allocating them in every cycle costs the page faults of the fresh memory, 15–20 % of
-    /// a cycle at level 7.
+    /// level l and the coarser ones (`work[0]` is level l's), kept from one cycle to the next
+    /// so that a cycle touches no fresh memory (vectors of this size come from the system
+    /// one page fault per page).
     fn cycle(
         &self,
         coarse_lu: &mut FaerLu,
