@@ -108,7 +108,7 @@ pub fn translation_between(mesh: &QuadMesh, a: usize, b: usize) -> [f64; 2] {
     [cb[0] - ca[0], cb[1] - ca[1]]
 }
 
-/// The matched nodes of one pair, (node on parts[1], node on parts[0]) in natural
+/// The matched nodes of one pair, (node on `parts[1]`, node on `parts[0]`) in natural
 /// numbering. Brute-force nearest search: a part has O(2^L) nodes, so O(n²) is a few
 /// hundred thousand distance evaluations at the finest level that fits into memory.
 pub fn match_pair(

@@ -23,7 +23,7 @@
 //!   multigrid is a [`LinearSolver`] like the direct back ends and serves every model.
 //! * Constrained rows (Dirichlet and the pinned pressure: identity rows in A) are found from
 //!   the matrix; the prolongation is truncated there, and a coarse dof is constrained when its
-//!   fine counterpart is (for P1disc: any child's; see [`prolongation`] for what the pinned
+//!   fine counterpart is (for P1disc: any child's; see `prolongation` for what the pinned
 //!   pressure costs the plain cycles).
 //! * Smoother: multiplicative (cell-by-cell Gauss–Seidel) Vanka, the local saddle-point
 //!   block of all a cell's dofs (18 velocity + 3 pressure for the flow, + 27 B for the

@@ -251,7 +251,7 @@ fn triangle_update(c: [f64; 2], a: [f64; 2], b: [f64; 2], ta: f64, tb: f64) -> f
 
 /// Fast-marching redistancing on the Q2 nodes: the nodes of the cut cells get their
 /// distance to the discrete interface (as the fast brute force), the others the arrival
-/// time of a front from them, marched in order of distance on [`LatticeTriangles`]; every
+/// time of a front from them, marched in order of distance on `LatticeTriangles`; every
 /// node keeps its sign. First order away from the band (planar-front updates).
 pub fn fast_marching(
     mesh: &QuadMesh,
