@@ -664,13 +664,8 @@ fn parse_level_list(text: &str) -> Result<Vec<usize>, String> {
 impl SweepGridArgs {
     /// The grid; bad values are one-line errors naming the option.
     pub fn grid(&self) -> Result<suites::stability_map::Grid, String> {
-        use suites::stability_map::{Grid, GridOverrides, NAME};
-        if self.suite != NAME {
-            return Err(format!(
-                "unknown sweep `{}`; expected {NAME} (the suites with a grid of runs)",
-                self.suite
-            ));
-        }
+        use suites::stability_map::{Grid, GridOverrides};
+        check_sweep_suite(&self.suite)?;
         let levels = self
             .level
             .as_deref()
@@ -817,20 +812,29 @@ fn sweep_plan(a: &SweepPlanArgs) -> CliResult {
     Ok(ExitCode::SUCCESS)
 }
 
+impl SweepCellArgs {
+    /// The cell these options name (the scene's own end time unless `--t-end`).
+    fn cell(&self) -> suites::stability_map::Cell {
+        suites::stability_map::Cell {
+            scene: self.scene.clone(),
+            dt: self.dt,
+            shear_modulus: self.shear_modulus,
+            v_wall: self.v_wall,
+            level: self.level,
+            formulation: self.formulation.clone(),
+            reinit: self.reinit.clone(),
+            t_end: self
+                .t_end
+                .unwrap_or_else(|| suites::stability_map::scene_t_end(&self.scene)),
+            check_every: self.check_every,
+        }
+    }
+}
+
 fn sweep_cell(a: &SweepCellArgs) -> CliResult {
-    use suites::stability_map::{result_of, run_cell, scene_t_end, Cell};
+    use suites::stability_map::{result_of, run_cell};
     check_sweep_suite(&a.suite)?;
-    let cell = Cell {
-        scene: a.scene.clone(),
-        dt: a.dt,
-        shear_modulus: a.shear_modulus,
-        v_wall: a.v_wall,
-        level: a.level,
-        formulation: a.formulation.clone(),
-        reinit: a.reinit.clone(),
-        t_end: a.t_end.unwrap_or_else(|| scene_t_end(&a.scene)),
-        check_every: a.check_every,
-    };
+    let cell = a.cell();
     cell.check()?;
     let row = run_cell(&cell, a.verbose)?;
     let r = result_of(std::slice::from_ref(&row));
@@ -983,11 +987,7 @@ fn sweep_run(a: &SweepRunArgs) -> CliResult {
     }
     // the grid's cells only (the folder may hold others from another grid)
     let files: Vec<PathBuf> = cells.iter().map(json_of).filter(|p| p.exists()).collect();
-    let mut merged = if files.is_empty() {
-        result_of(&[])
-    } else {
-        merge_paths(&files)?
-    };
+    let mut merged = merge_paths(&files)?;
     suites::stability_map::merge_rows(&mut merged, &result_of(&crashed));
     suites::stability_map::sort_rows(&mut merged);
     let path = a.out.join(format!("{}.json", suites::stability_map::NAME));
@@ -1062,17 +1062,7 @@ mod sweep_tests {
                 )
                 .unwrap_or_else(|e| panic!("{line}: {e}"))
                 .cell;
-                let back = Cell {
-                    scene: parsed.scene.clone(),
-                    dt: parsed.dt,
-                    shear_modulus: parsed.shear_modulus,
-                    v_wall: parsed.v_wall,
-                    level: parsed.level,
-                    formulation: parsed.formulation.clone(),
-                    reinit: parsed.reinit.clone(),
-                    t_end: parsed.t_end.unwrap_or_else(|| scene_t_end(&parsed.scene)),
-                    check_every: parsed.check_every,
-                };
+                let back = parsed.cell();
                 assert_eq!(&back, cell, "{line}");
                 let json = parsed.json.unwrap();
                 assert!(json.starts_with(dir), "{line}");

@@ -150,21 +150,21 @@ impl Discretisation {
     /// but the pressure), D_c = 1/r on the pressure columns. A constrained row is a unit row
     /// eᵢ in both Jacobians, so it takes D_r = 1/D_c(i) there.
     pub fn operator_scaling(&self, r: f64) -> OperatorScaling {
-        let n = self.n_dofs();
         let pressure = self.dofs().get(Field::P).map(|f| f.range());
-        let is_pressure = |i: usize| pressure.as_ref().is_some_and(|p| p.contains(&i));
-        let (mut rhs, mut solution) = (vec![1.0 / r; n], vec![1.0; n]);
-        for i in 0..n {
-            let d_c = if is_pressure(i) { 1.0 / r } else { 1.0 };
-            solution[i] = 1.0 / d_c;
-            rhs[i] = if self.assembler.is_constrained(i) {
-                d_c
-            } else if is_pressure(i) {
-                1.0
-            } else {
-                1.0 / r
-            };
-        }
+        let (rhs, solution) = (0..self.n_dofs())
+            .map(|i| {
+                let is_pressure = pressure.as_ref().is_some_and(|p| p.contains(&i));
+                let d_c = if is_pressure { 1.0 / r } else { 1.0 };
+                let rhs = if self.assembler.is_constrained(i) {
+                    d_c
+                } else if is_pressure {
+                    1.0
+                } else {
+                    1.0 / r
+                };
+                (rhs, 1.0 / d_c)
+            })
+            .unzip();
         OperatorScaling { rhs, solution }
     }
 }

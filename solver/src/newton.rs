@@ -214,26 +214,6 @@ pub struct OperatorScaling {
     pub solution: Vec<f64>,
 }
 
-impl OperatorScaling {
-    /// The identity when `None`; otherwise solves with the kept factorisation under the
-    /// scaling: v ← D_c⁻¹ J_f⁻¹ D_r⁻¹ v.
-    fn solve(
-        scaling: Option<&OperatorScaling>,
-        solver: &mut dyn LinearSolver,
-        v: &mut [f64],
-    ) -> Result<(), LinearSolverError> {
-        match scaling {
-            None => solver.solve_in_place(v),
-            Some(s) => {
-                v.iter_mut().zip(&s.rhs).for_each(|(x, d)| *x *= d);
-                solver.solve_in_place(v)?;
-                v.iter_mut().zip(&s.solution).for_each(|(x, d)| *x *= d);
-                Ok(())
-            }
-        }
-    }
-}
-
 impl JacobianCache {
     pub fn new() -> Self {
         Self::default()
@@ -251,6 +231,21 @@ impl JacobianCache {
     /// is used as it is). A fresh factorisation drops them.
     pub fn set_scaling(&mut self, scaling: Option<OperatorScaling>) {
         self.scaling = scaling;
+    }
+    /// Solves with the kept factorisation in `solver`, under the scalings if there are any:
+    /// v ← D_c⁻¹ J_f⁻¹ D_r⁻¹ v.
+    fn solve_kept(
+        &self,
+        solver: &mut dyn LinearSolver,
+        v: &mut [f64],
+    ) -> Result<(), LinearSolverError> {
+        let Some(s) = &self.scaling else {
+            return solver.solve_in_place(v);
+        };
+        v.iter_mut().zip(&s.rhs).for_each(|(x, d)| *x *= d);
+        solver.solve_in_place(v)?;
+        v.iter_mut().zip(&s.solution).for_each(|(x, d)| *x *= d);
+        Ok(())
     }
     pub fn is_valid(&self) -> bool {
         self.valid
@@ -448,7 +443,7 @@ pub fn solve_with_cache(
             let t = Instant::now();
             let out = fgmres(
                 &|v, y| jac.mul_vec(v, y),
-                &mut |v| OperatorScaling::solve(cache.scaling.as_ref(), solver, v),
+                &mut |v| cache.solve_kept(solver, v),
                 &b,
                 &mut delta,
                 &GmresSettings {
@@ -498,8 +493,7 @@ pub fn solve_with_cache(
             // δ = −M⁻¹ R: exact for a fresh factorisation, a chord step otherwise
             let t = Instant::now();
             delta.iter_mut().zip(&r).for_each(|(d, v)| *d = -v);
-            OperatorScaling::solve(cache.scaling.as_ref(), solver, &mut delta)
-                .map_err(linear(k))?;
+            cache.solve_kept(solver, &mut delta).map_err(linear(k))?;
             report.solve_s += t.elapsed().as_secs_f64();
             // an iterative solver's own iterations (multigrid), beside FGMRES' on a kept LU
             report.linear_iterations += solver.iterations();

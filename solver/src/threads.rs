@@ -22,8 +22,8 @@ pub enum ThreadsError {
 }
 
 /// Uses `n` threads from now on; builds rayon's global pool with `n` threads on the first
-/// call with `n > 1` (the pool cannot be resized later: a second, different `n > 1` is an
-/// error unless the pool already has that size).
+/// call with `n > 1` (the pool cannot be resized later: a later `n > 1` is an error unless
+/// the pool has at least that many threads).
 pub fn set(n: usize) -> Result<(), ThreadsError> {
     if n == 0 {
         return Err(ThreadsError::Zero(n));

@@ -12,7 +12,7 @@ use serde_json::{json, Map, Value};
 
 use crate::results::{Row, SuiteResult};
 use crate::scene::run::{run, RunOptions, RunSummary};
-use crate::suites::{HarnessError, Levels};
+use crate::suites::{stability_map, HarnessError, Levels};
 
 /// The thesis' crossover times (§4.2.1) by wall speed.
 pub const THESIS_CROSSOVER: [(f64, f64); 2] = [(0.1, 6.0), (0.2, 3.0)];
@@ -215,7 +215,7 @@ fn first_shape_failure(rows: &[Map<String, Value>], disks: usize) -> Option<(f64
                 return Some((t, format!("disk {i} lost its curve")));
             }
             let change = 100.0 * (a - a0).abs() / a0;
-            if change > 1.0 {
+            if change > stability_map::MAX_AREA_CHANGE_PCT {
                 return Some((t, format!("disk {i} area changed by {change:.2} %")));
             }
         }
@@ -223,7 +223,7 @@ fn first_shape_failure(rows: &[Map<String, Value>], disks: usize) -> Option<(f64
             return Some((t, format!("{} closed curves", col(r, "curves"))));
         }
         let (gmin, gmax) = (col(r, "grad_min"), col(r, "grad_max"));
-        if gmin < 0.5 || gmax > 2.0 {
+        if gmin < stability_map::GRAD_PHI_BAND[0] || gmax > stability_map::GRAD_PHI_BAND[1] {
             return Some((
                 t,
                 format!("|∇φ| on the interface in [{gmin:.2}, {gmax:.2}]"),

@@ -37,7 +37,8 @@ use std::time::Instant;
 
 use eulerfsi::fem::element::PressureBasis;
 use eulerfsi::flow::navier_stokes::ViscousForm;
-use eulerfsi::newton::{JacobianUpdate, NewtonReport};
+use eulerfsi::newton::JacobianUpdate;
+use eulerfsi::time::stepper::SolveStats;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
@@ -150,15 +151,6 @@ pub struct ScalingRow {
     pub peak_rss_mib: Option<f64>,
 }
 
-fn add(total: &mut NewtonReport, r: &NewtonReport) {
-    total.iterations += r.iterations;
-    total.factorisations += r.factorisations;
-    total.linear_iterations += r.linear_iterations;
-    total.assemble_s += r.assemble_s;
-    total.factor_s += r.factor_s;
-    total.solve_s += r.solve_s;
-}
-
 /// The peak resident set of this process so far (VmHWM), in MiB.
 pub fn peak_rss_mib() -> Option<f64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
@@ -191,7 +183,7 @@ fn available_mib() -> Option<f64> {
 
 /// Runs one cell in this process.
 pub fn run_cell(problem: Problem, solver: &str, level: usize) -> Result<CellOutcome, HarnessError> {
-    let mut total = NewtonReport::default();
+    let mut total = SolveStats::default();
     let ndof = match problem {
         Problem::Stokes | Problem::NavierStokes => {
             let kind = if problem == Problem::Stokes {
@@ -208,7 +200,7 @@ pub fn run_cell(problem: Problem, solver: &str, level: usize) -> Result<CellOutc
                 solver,
                 false,
             )?;
-            add(&mut total, &sol.newton);
+            total.add(&sol.newton);
             sol.dofs().n_dofs
         }
         Problem::CylinderShear => {
@@ -223,14 +215,14 @@ pub fn run_cell(problem: Problem, solver: &str, level: usize) -> Result<CellOutc
             let mut state = problem.start(&scene.mesh, 0.0)?;
             let mut lu = make_solver(solver, state.dofs())?;
             for r in scene.step(&problem, &mut state, lu.as_mut())? {
-                add(&mut total, &r);
+                total.add(&r);
             }
             state.dofs().n_dofs
         }
     };
     Ok(CellOutcome {
         ndof,
-        newton_steps: total.iterations,
+        newton_steps: total.newton_iterations,
         linear_iterations: total.linear_iterations,
         newton_s: total.assemble_s + total.factor_s + total.solve_s,
         peak_rss_mib: peak_rss_mib(),

@@ -248,7 +248,7 @@ impl Assembler {
         let jlen = if want_jacobian { nloc * nloc } else { 0 };
         if threads > 1 && nc >= 2 * CELLS_PER_THREAD {
             // rounds of `round` cells: kernels in parallel, then the serial, ordered sink
-            let round = threads * CELLS_PER_THREAD;
+            let round = (threads * CELLS_PER_THREAD).min(nc);
             let mut r_buf = vec![0.0; round * nloc];
             let mut j_buf = vec![0.0; round * jlen];
             for first in (0..nc).step_by(round) {

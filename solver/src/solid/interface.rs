@@ -877,12 +877,7 @@ pub fn interface_gradient_range(
     for s in &segments {
         let cell = CellLevelSet::new(mesh, dofs, phi, s.cell);
         for r in [s.ref_a, s.ref_b] {
-            let (_, _, grad) = map_point(&cell.nodes, &q2::values(r), &q2::gradients(r));
-            let mut g = [0.0; 2];
-            for a in 0..9 {
-                g[0] += grad[a][0] * cell.phi[a];
-                g[1] += grad[a][1] * cell.phi[a];
-            }
+            let g = cell.gradient(r);
             let n = g[0].hypot(g[1]);
             range = Some(match range {
                 None => (n, n),

@@ -305,17 +305,18 @@ pub fn step<P: ThetaProblem>(
         // with a factorisation of another step size would inflate the Newton counts that
         // the adaptive step control reads.
         let krylov = matches!(problem.newton().jacobian, JacobianUpdate::Krylov(_));
-        let kept = ts.operator.filter(|_| ts.jacobian.is_valid());
-        let scaled = kept.filter(|&(kf, tf)| {
-            (kf, tf) != (ki, theta) && (krylov || same_up_to_scaling(kf, tf, ki, theta))
-        });
-        if kept.is_some() && scaled.is_none() && kept != Some((ki, theta)) {
+        // the kept operator if it is another one than this sub-step's
+        let other = ts
+            .operator
+            .filter(|&op| ts.jacobian.is_valid() && op != (ki, theta));
+        let equivalent = other.is_some_and(|(kf, tf)| same_up_to_scaling(kf, tf, ki, theta));
+        let scaled = other.filter(|_| krylov || equivalent);
+        if other.is_some() && scaled.is_none() {
             ts.jacobian.invalidate();
         }
         ts.jacobian
             .set_scaling(scaled.map(|(kf, _)| ts.disc.operator_scaling(kf / ki)));
-        ts.jacobian
-            .set_foreign(scaled.is_some_and(|(kf, tf)| !same_up_to_scaling(kf, tf, ki, theta)));
+        ts.jacobian.set_foreign(scaled.is_some() && !equivalent);
         let factorisations = ts.jacobian.factorisations;
         let result = problem.with_kernel(ki, theta, t_old, t_new, &mut |kernel| {
             let mut system = StepSystem {

@@ -364,7 +364,7 @@ pub fn correct_area(
         }
         solid_moments(mesh, dofs, phi, quadrature).area
     };
-    let a0 = area(0.0, phi);
+    let a0 = solid_moments(mesh, dofs, phi, quadrature).area;
     let mut report = AreaCorrectionReport {
         area_before: a0,
         area_after: a0,
@@ -375,9 +375,6 @@ pub fn correct_area(
         .map(Segment::length)
         .sum();
     if length <= 0.0 || (a0 - target).abs() <= 1e-13 * target {
-        for (v, b) in phi.iter_mut().zip(&base) {
-            *v = *b;
-        }
         return Ok(report);
     }
     let (mut c0, mut f0) = (0.0, a0 - target);
@@ -528,7 +525,7 @@ impl Reinitialiser {
         }
         let started = Instant::now();
         let quad = AreaQuadrature::default();
-        if self.reference_area.is_none() && self.schedule.area_correction != AreaCorrection::None {
+        if self.needs_reference_area() {
             self.reference_area = Some(solid_moments(mesh, dofs, phi_nodal(dofs, old)?, quad).area);
         }
         self.substeps += 1;
