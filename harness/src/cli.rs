@@ -1043,7 +1043,7 @@ mod sweep_tests {
     /// options parse back into the cell it was planned for, each with its own JSON file.
     #[test]
     fn every_plan_line_parses_back_into_its_cell() {
-        use suites::stability_map::{plan_lines, scene_t_end, Cell, Grid};
+        use suites::stability_map::{plan_lines, Grid};
         for profile in Profile::ALL {
             let grid = Grid::of(profile);
             let dir = Path::new("/tmp/a dir/cells");
