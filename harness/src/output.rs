@@ -50,7 +50,7 @@ pub fn is_run_file(name: &str, file: &str) -> bool {
     let Some(rest) = file.strip_prefix(name) else {
         return false;
     };
-    if [".pvd", ".csv", ".json", ".checkpoint"].contains(&rest) {
+    if [".pvd", ".csv", ".json", ".checkpoint", "-interfaces.json"].contains(&rest) {
         return true;
     }
     rest.strip_prefix('_')

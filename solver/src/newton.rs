@@ -23,31 +23,35 @@
 //! Krylov acceleration ([`JacobianUpdate::Krylov`]): an inexact Newton method (Dembo,
 //! Eisenstat & Steihaug 1982). The Jacobian J(xₖ) is assembled at the iterate and the step
 //! solves J(xₖ) δ = −R(xₖ) by FGMRES (`linsolve::krylov`) right-preconditioned by the kept
-//! factorisation, which may be of any earlier Jacobian, even of another operator (another
-//! time step size or θ, the caller says so with [`JacobianCache::set_foreign`]): only the
-//! number of Krylov iterations depends on how far it is. The linear tolerance is the forcing
-//! term [`Forcing`]. The factorisation is renewed, with the current Jacobian, when FGMRES has
-//! not converged within [`KrylovSettings::max_iterations`] (at once) or needed more than
-//! [`KrylovSettings::refresh_after`] (for the next step). Since every step solves the current
-//! Newton equation, Newton takes about the exact method's number of iterations, so the
-//! Newton-driven step control (`step_control`) still reads quadratic convergence, where chord
-//! steps inflate the count.
+//! factorisation, which may be of any earlier Jacobian: of another iterate, of another
+//! operator (another time step size or θ), or with other constrained rows (inflow nodes that
+//! changed since, [`JacobianCache::constraints_changed`]; the preconditioned vectors are
+//! projected onto the unconstrained unknowns, so a step never moves a constrained one). Only
+//! the number of Krylov iterations depends on how far it is. The linear tolerance is the
+//! forcing term [`Forcing`]. The factorisation is renewed, with the current Jacobian, when
+//! FGMRES has not converged within [`KrylovSettings::max_iterations`] (at once) or needed
+//! more than [`KrylovSettings::refresh_after`] (for the next step). Since every step solves
+//! the current Newton equation, Newton takes about the exact method's number of iterations,
+//! so the Newton-driven step control (`step_control`) still reads quadratic convergence,
+//! where chord steps inflate the count.
 //!
 //! With [`KrylovSettings::chord`] the two are combined: chord steps first, while they
-//! contract; when one does not, a fresh factorisation if the kept one is of the current
-//! operator (it has merely aged, and a new one brings back cheap chord steps), FGMRES on it if
-//! it is of another operator. At a fixed step size this is exactly the chord method above,
-//! which is then the cheapest (a chord step costs one triangular solve and one residual, a
-//! Newton–Krylov step a Jacobian assembly, about five residuals, and an FGMRES iteration or
-//! more). The same holds where the operator changes only by diagonal scalings
-//! ([`OperatorScaling`]: the Fractional-Step-θ sub-steps), where the kept factorisation is
-//! used as the current one's. Measured together (dfg-2d2 scene, level 1, t ≤ 2, one thread,
-//! a loaded machine): Crank–Nicolson 4.7 s with chord steps (45 factorisations), 5.8 s
-//! Newton–Krylov; Fractional-Step-θ 8.9 s with chord steps on one factorisation scaled across
-//! its sub-steps, 13.0 s Newton–Krylov (before the scaling, chord steps refactorised at
-//! every sub-step: 401 factorisations, 17.6 s on a quiet machine). Where the step size
-//! changes otherwise (adaptive Δt) FGMRES on the kept factorisation saves the
-//! refactorisation.
+//! contract; after one that does not, FGMRES on the same factorisation, whose own refresh
+//! rule decides when it is renewed. (Renewing it at once whenever chord steps stall, as an
+//! earlier version did for a factorisation of the current operator, costs more where a
+//! factorisation costs tens of solves: cylinder-shear to t = 12, level 5, one thread, 17
+//! factorisations and 23.5 s against 7 and 21.5 s; level 6, 120 against 102.) At a fixed
+//! step size this is the chord method above with FGMRES taking over its slow last
+//! iterations (a chord step costs one triangular solve and one residual, a Newton–Krylov
+//! step a Jacobian assembly, about five residuals, and an FGMRES iteration or more). The
+//! same holds where the operator changes only by diagonal scalings ([`OperatorScaling`]:
+//! the Fractional-Step-θ sub-steps), where the kept factorisation is used as the current
+//! one's. Measured together (dfg-2d2 scene, level 1, t ≤ 2, one thread, a loaded machine):
+//! Crank–Nicolson 4.7 s with chord steps (45 factorisations), 5.8 s Newton–Krylov;
+//! Fractional-Step-θ 8.9 s with chord steps on one factorisation scaled across its
+//! sub-steps, 13.0 s Newton–Krylov (before the scaling, chord steps refactorised at every
+//! sub-step: 401 factorisations, 17.6 s on a quiet machine). Where the step size changes
+//! otherwise (adaptive Δt) FGMRES on the kept factorisation saves the refactorisation.
 
 use std::time::Instant;
 
@@ -62,6 +66,10 @@ pub trait NonlinearSystem {
     /// Residual and Jacobian at x; the matrix keeps its pattern between calls.
     fn residual_and_jacobian(&mut self, x: &[f64], r: &mut [f64], jac: &mut CscMatrix);
     fn new_matrix(&self) -> CscMatrix;
+    /// Sets the components of the constrained unknowns (unit rows, zero residual) to zero.
+    /// A Newton step never moves them; a solve with a factorisation whose constrained rows
+    /// were other ones (inflow nodes that changed since) would, so the step is projected.
+    fn project_constrained(&self, _v: &mut [f64]) {}
 }
 
 /// When Newton assembles and factors a new Jacobian.
@@ -185,9 +193,6 @@ impl Forcing {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct JacobianCache {
     valid: bool,
-    /// The factorisation is of another operator than the current one (another step size or
-    /// θ): usable as a preconditioner, but stale by construction.
-    foreign: bool,
     /// Jacobians assembled and factored through this cache so far.
     pub factorisations: usize,
     /// Krylov iterations run on the cached factorisations so far.
@@ -195,6 +200,9 @@ pub struct JacobianCache {
     /// Diagonal scalings under which the kept factorisation is that of the current
     /// operator (or closer to it); applied around every solve with it.
     scaling: Option<OperatorScaling>,
+    /// The constrained rows changed since the factorisation (inflow nodes of a hyperbolic
+    /// field): it differs from the current Jacobian in those rows, a change of low rank.
+    rows_differ: bool,
 }
 
 /// Diagonal scalings D_r, D_c with J ≈ D_r J_f D_c between the current Jacobian J and the
@@ -221,11 +229,13 @@ impl JacobianCache {
     pub fn invalidate(&mut self) {
         self.valid = false;
     }
-    /// Whether the kept factorisation is of another operator than the one of the next solve
-    /// (another step size or θ): with [`JacobianUpdate::Krylov`] it is then kept as a
-    /// preconditioner but not renewed merely because chord steps with it contract slowly.
-    pub fn set_foreign(&mut self, foreign: bool) {
-        self.foreign = foreign;
+    /// The set of constrained rows changed (e.g. the inflow nodes of B). The kept
+    /// factorisation then differs from the current Jacobian by a few rows, a change of low
+    /// rank that FGMRES resolves in about as many iterations as rows changed: with
+    /// [`JacobianUpdate::Krylov`] it is kept as a preconditioner (until a fresh factorisation),
+    /// otherwise the next solve factors afresh.
+    pub fn constraints_changed(&mut self) {
+        self.rows_differ = true;
     }
     /// The scalings to apply around the kept factorisation for the next solve (`None`: it
     /// is used as it is). A fresh factorisation drops them.
@@ -385,6 +395,10 @@ pub fn solve_with_cache(
         JacobianUpdate::WhileContracting { contraction } => (Some(contraction), None),
         JacobianUpdate::Krylov(k) => (k.chord, Some(k)),
     };
+    if cache.rows_differ && krylov.is_none() {
+        // chord steps with other constrained rows would move constrained unknowns
+        cache.valid = false;
+    }
 
     let t = Instant::now();
     system.residual(x, &mut r);
@@ -443,7 +457,11 @@ pub fn solve_with_cache(
             let t = Instant::now();
             let out = fgmres(
                 &|v, y| jac.mul_vec(v, y),
-                &mut |v| cache.solve_kept(solver, v),
+                &mut |v| {
+                    cache.solve_kept(solver, v)?;
+                    system.project_constrained(v);
+                    Ok(())
+                },
                 &b,
                 &mut delta,
                 &GmresSettings {
@@ -483,7 +501,7 @@ pub fn solve_with_cache(
             report.factorisations += 1;
             cache.factorisations += 1;
             cache.valid = true;
-            cache.foreign = false;
+            cache.rows_differ = false;
             cache.scaling = None;
             // with the fresh factorisation chord steps are worth trying again
             chord_ok = contraction.is_some();
@@ -494,6 +512,7 @@ pub fn solve_with_cache(
             let t = Instant::now();
             delta.iter_mut().zip(&r).for_each(|(d, v)| *d = -v);
             cache.solve_kept(solver, &mut delta).map_err(linear(k))?;
+            system.project_constrained(&mut delta);
             report.solve_s += t.elapsed().as_secs_f64();
             // an iterative solver's own iterations (multigrid), beside FGMRES' on a kept LU
             report.linear_iterations += solver.iterations();
@@ -512,10 +531,9 @@ pub fn solve_with_cache(
             let trial = norm(&r_trial);
             let rho = contraction.unwrap_or(0.0);
             chord_ok = trial <= rho * res || trial <= tol;
-            // without Krylov, or with a factorisation of this very operator (which the
-            // iterate has simply moved away from), a fresh factorisation follows; a
-            // factorisation of another operator preconditions FGMRES instead
-            let replace = krylov.is_none() || !cache.foreign;
+            // without Krylov a fresh factorisation follows a chord step that stalls; with
+            // Krylov, FGMRES on the kept one
+            let replace = krylov.is_none();
             if !(trial.is_finite() && trial < res) {
                 report.rejected_stale_steps += 1;
                 k -= 1;
@@ -835,14 +853,12 @@ mod tests {
                 total.iterations += rep.iterations;
                 total.factorisations += rep.factorisations;
                 total.linear_iterations += rep.linear_iterations;
-                // the operator changes for the next solve
-                cache.set_foreign(true);
             }
             (x, total)
         };
         let (exact, rep_exact) = solve(JacobianUpdate::EveryStep);
         let scale = exact.iter().map(|a| a.abs()).fold(0.0, f64::max);
-        // pure Newton–Krylov, and chord steps first with FGMRES on the foreign factorisation
+        // pure Newton–Krylov, and chord steps first with FGMRES on the other ν's factorisation
         for chord in [None, Some(0.5)] {
             let (x, rep) = solve(krylov(chord));
             assert!(
@@ -859,6 +875,108 @@ mod tests {
                 diff <= 1e-8 * scale,
                 "{chord:?}: max |x − x_exact| = {diff:e} (scale {scale:e})"
             );
+        }
+    }
+
+    /// [`Cubic`] with some unknowns constrained (unit rows, zero residual), as the inflow
+    /// values of B are: which ones may change between solves.
+    struct ConstrainedCubic {
+        cubic: Cubic,
+        constrained: Vec<bool>,
+    }
+
+    impl NonlinearSystem for ConstrainedCubic {
+        fn n(&self) -> usize {
+            self.cubic.n()
+        }
+        fn residual(&mut self, x: &[f64], r: &mut [f64]) {
+            self.cubic.residual(x, r);
+            self.project_constrained(r);
+        }
+        fn residual_and_jacobian(&mut self, x: &[f64], r: &mut [f64], jac: &mut CscMatrix) {
+            self.cubic.residual_and_jacobian(x, r, jac);
+            self.project_constrained(r);
+            let p = jac.pattern.clone();
+            for j in 0..self.n() {
+                for k in p.col_ptr()[j]..p.col_ptr()[j + 1] {
+                    let i = p.row_idx()[k];
+                    if self.constrained[i] {
+                        jac.values[k] = if i == j { 1.0 } else { 0.0 };
+                    }
+                }
+            }
+        }
+        fn new_matrix(&self) -> CscMatrix {
+            self.cubic.new_matrix()
+        }
+        fn project_constrained(&self, v: &mut [f64]) {
+            for (x, &c) in v.iter_mut().zip(&self.constrained) {
+                if c {
+                    *x = 0.0;
+                }
+            }
+        }
+    }
+
+    /// The constrained rows change between two solves (inflow nodes that came and went):
+    /// with Krylov the kept factorisation preconditions FGMRES on the new rows, no
+    /// factorisation is made, the constrained unknowns keep their values exactly and the
+    /// state is the exact Newton one; without Krylov the next solve factors afresh.
+    #[test]
+    fn a_factorisation_with_other_constrained_rows_preconditions_fgmres() {
+        let n = 40;
+        let constrained_at = |set: &[usize]| {
+            let mut c = vec![false; n];
+            set.iter().for_each(|&i| c[i] = true);
+            c
+        };
+        let first = constrained_at(&[0, 1, 2, 20]);
+        let second = constrained_at(&[0, 1, 3, 4, 21]);
+        for update in [
+            krylov(None),
+            krylov(Some(0.3)),
+            JacobianUpdate::WhileContracting { contraction: 0.3 },
+        ] {
+            let settings = NewtonSettings {
+                jacobian: update,
+                ..NewtonSettings::default()
+            };
+            let mut sys = ConstrainedCubic {
+                cubic: Cubic::new(n),
+                constrained: first.clone(),
+            };
+            let mut solver = FaerLu::new();
+            let mut cache = JacobianCache::new();
+            let mut x = vec![0.5; n];
+            solve_with_cache(&mut sys, &mut x, &mut solver, &settings, &mut cache).unwrap();
+            assert!(cache.is_valid());
+            // the new constrained unknowns take their values, the freed ones keep theirs
+            sys.constrained = second.clone();
+            for i in [3, 4, 21] {
+                x[i] = 0.25 + 0.01 * i as f64;
+            }
+            let fixed: Vec<f64> = x.clone();
+            cache.constraints_changed();
+            let mut exact = x.clone();
+            let rep = solve_with_cache(&mut sys, &mut x, &mut solver, &settings, &mut cache)
+                .unwrap_or_else(|e| panic!("{update:?}: {e}"));
+            if matches!(update, JacobianUpdate::Krylov(_)) {
+                assert_eq!(rep.factorisations, 0, "{update:?}: {rep:?}");
+                assert!(rep.linear_iterations > 0, "{update:?}: {rep:?}");
+            } else {
+                assert!(rep.factorisations >= 1, "{update:?}: {rep:?}");
+            }
+            for (i, _) in second.iter().enumerate().filter(|(_, &c)| c) {
+                assert_eq!(x[i], fixed[i], "{update:?}: constrained unknown {i} moved");
+            }
+            let settings_exact = NewtonSettings::default();
+            solve(&mut sys, &mut exact, &mut FaerLu::new(), &settings_exact).unwrap();
+            let diff = exact
+                .iter()
+                .zip(&x)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(diff < 1e-9, "{update:?}: {diff}");
         }
     }
 }

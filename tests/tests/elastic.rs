@@ -148,3 +148,56 @@ fn b_is_fixed_at_inflow_nodes_only() {
         }
     }
 }
+
+/// The inflow nodes of B change from step to step once the walls stop (the velocity on the
+/// do-nothing sides is nearly zero and flickers in sign), which changes the constrained rows
+/// of the Jacobian. Newton–Krylov keeps the factorisation as FGMRES' preconditioner across
+/// such changes instead of refactorising at each: fewer factorisations than steps with an
+/// inflow change, the same solution within Newton's tolerance as exact Newton.
+#[test]
+fn newton_krylov_keeps_the_factorisation_when_the_inflow_nodes_change() {
+    use eulerfsi_harness::scene::resolve;
+    use eulerfsi_harness::scene::run::{run, RunOptions};
+    let go = |extra: &[&str]| {
+        let mut sets: Vec<String> = ["level=3", "time.t-end=4", "output.vtk=false"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        sets.extend(extra.iter().map(|s| s.to_string()));
+        let scene = resolve("cylinder-shear", &sets).unwrap();
+        let out = std::env::temp_dir().join(format!(
+            "eulerfsi-krylov-inflow-{}-{}",
+            std::process::id(),
+            extra.len()
+        ));
+        let s = run(
+            &scene,
+            &RunOptions {
+                out: out.clone(),
+                progress: false,
+                verbose: false,
+            },
+        )
+        .unwrap();
+        let _ = std::fs::remove_dir_all(&out);
+        assert!(s.failure.is_none(), "{extra:?}: {:?}", s.failure);
+        s
+    };
+    let exact = go(&["newton.jacobian-reuse=0"]);
+    let krylov = go(&["newton.jacobian-reuse=0", "newton.krylov=20"]);
+    assert_eq!(exact.factorisations, exact.newton_iterations);
+    assert!(
+        2 * krylov.factorisations < exact.steps,
+        "{} factorisations for {} steps",
+        krylov.factorisations,
+        exact.steps
+    );
+    assert!(krylov.linear_iterations > 0);
+    let last = |s: &eulerfsi_harness::scene::run::RunSummary, k: &str| {
+        s.last.iter().find(|(c, _)| c == k).map(|p| p.1).unwrap()
+    };
+    for k in ["area", "taylor_d", "radius_dev"] {
+        let (a, b) = (last(&exact, k), last(&krylov, k));
+        assert!((a - b).abs() <= 1e-6 * a.abs().max(1e-3), "{k}: {a} vs {b}");
+    }
+}

@@ -1,5 +1,6 @@
 //! Several solids per scene (`type = "solids"`), the two-particle scenes of thesis §4.2
-//! (couette-race, two-balls-shear and its periodic variant) and G = 0 as a control run.
+//! (couette-race, two-balls-shear, its periodic variant and our roll-over variant) and G = 0
+//! as a control run.
 
 use eulerfsi_harness::scene::resolve;
 use eulerfsi_harness::scene::run::{run, RunOptions};
@@ -70,4 +71,59 @@ fn the_two_balls_scenes_report_each_disk() {
         let _ = std::fs::remove_dir_all(&out);
     }
     assert!(ndofs[1] < ndofs[0], "{ndofs:?}");
+}
+
+/// `two-balls-roll-over` (our periodic variant in which the disks meet): while the walls
+/// move (t ≤ 4) the upper disk rolls over the lower one, so the centroids' x order swaps,
+/// through the periodic sides without losing either disk. Level 2 (r = h) suffices for the
+/// kinematics; the shape recovery to T is judged by the suite from level 3 on.
+#[test]
+fn the_roll_over_scene_swaps_the_centroids_x_order() {
+    let scene = resolve(
+        "two-balls-roll-over",
+        &[
+            "level=2".into(),
+            "time.t-end=3.5".into(),
+            "time.rannacher-at=[0]".into(),
+            "output.vtk=false".into(),
+        ],
+    )
+    .unwrap();
+    let out = std::env::temp_dir().join(format!("eulerfsi-roll-over-{}", std::process::id()));
+    let summary = run(
+        &scene,
+        &RunOptions {
+            out: out.clone(),
+            progress: false,
+            verbose: false,
+        },
+    )
+    .unwrap();
+    // the interface curves at the output times (output.dt = 1) and of the last state, two
+    // closed curves each
+    let text = std::fs::read_to_string(out.join("two-balls-roll-over-interfaces.json")).unwrap();
+    let _ = std::fs::remove_dir_all(&out);
+    let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let snapshots = doc["snapshots"].as_array().unwrap();
+    let times: Vec<f64> = snapshots.iter().map(|s| s["t"].as_f64().unwrap()).collect();
+    assert_eq!(times, [0.0, 1.0, 2.0, 3.0, 3.5], "{times:?}");
+    for s in snapshots {
+        assert_eq!(s["curves"].as_array().unwrap().len(), 2, "t = {}", s["t"]);
+    }
+    assert!(summary.failure.is_none(), "{:?}", summary.failure);
+    let last: std::collections::HashMap<String, f64> = summary.last.into_iter().collect();
+    assert_eq!(last["curves"], 2.0);
+    // started at x = −0.45 (upper) and 0.45 (lower)
+    assert!(
+        last["cx_1"] > last["cx_2"] + 0.1,
+        "no roll-over: cx = {} and {}",
+        last["cx_1"],
+        last["cx_2"]
+    );
+    assert!(
+        last["cy_1"] > last["cy_2"],
+        "{} {}",
+        last["cy_1"],
+        last["cy_2"]
+    );
 }

@@ -71,7 +71,8 @@
 //! max-iterations = 25            #   linear-solver, jacobian-reuse (0.3: keep the LU while ‖R‖ drops 3×),
 //!                                #   krylov (e.g. 20: FGMRES on the kept LU instead of refactorising,
 //!                                #   up to 20 iterations; with jacobian-reuse: chord steps first;
-//!                                #   default 0 = off)
+//!                                #   default 0 = off), krylov-refresh (5: refactorise for the next
+//!                                #   step after an FGMRES solve of more iterations)
 //!
 //! [output]
 //! every = 10                     # VTK every N steps, or dt = 0.1 (time between outputs)
@@ -107,7 +108,7 @@ use serde::{Deserialize, Deserializer};
 use formula::{Formula, FormulaError, VectorFormula};
 
 /// The scenes shipped with the binary (`harness/scenes/*.toml`).
-pub const BUILTIN: [(&str, &str); 9] = [
+pub const BUILTIN: [(&str, &str); 10] = [
     ("dfg-2d1", include_str!("../../scenes/dfg-2d1.toml")),
     ("dfg-2d2", include_str!("../../scenes/dfg-2d2.toml")),
     ("lid-cavity", include_str!("../../scenes/lid-cavity.toml")),
@@ -131,6 +132,10 @@ pub const BUILTIN: [(&str, &str); 9] = [
     (
         "two-balls-shear-periodic",
         include_str!("../../scenes/two-balls-shear-periodic.toml"),
+    ),
+    (
+        "two-balls-roll-over",
+        include_str!("../../scenes/two-balls-roll-over.toml"),
     ),
 ];
 
@@ -559,6 +564,11 @@ pub struct NewtonTable {
     /// Fractional-Step-θ sub-steps keep the factorisation, scaled, with or without Krylov).
     #[serde(default = "NewtonTable::default_krylov")]
     pub krylov: usize,
+    /// With `krylov`: refactorise before the next Newton step when FGMRES needed more than
+    /// this many iterations (default 5, [`eulerfsi::newton::KrylovSettings`]); at most
+    /// `krylov`. Where a factorisation costs tens of FGMRES iterations (the elastic scenes
+    /// from level 5 on) a bound near `krylov` keeps it longer.
+    pub krylov_refresh: Option<usize>,
     /// Start each step's Newton from the linear extrapolation of the last two states (the
     /// flow models; the last two sub-step states for Fractional-Step-θ).
     #[serde(default)]
@@ -601,6 +611,7 @@ impl Default for NewtonTable {
             linear_solver: Self::default_linear_solver(),
             jacobian_reuse: 0.0,
             krylov: Self::default_krylov(),
+            krylov_refresh: None,
             extrapolate: false,
         }
     }

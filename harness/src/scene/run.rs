@@ -30,7 +30,7 @@ use eulerfsi::io::vtk::{OutputField, PvdWriter};
 use eulerfsi::linsolve::LinearSolver;
 use eulerfsi::newton::{JacobianUpdate, KrylovSettings, NewtonSettings};
 use eulerfsi::solid::fluid_solid::{FluidSolidFlow, FluidSolidState, PhysicalPressure};
-use eulerfsi::solid::interface::interface_gradient_range;
+use eulerfsi::solid::interface::{interface_gradient_range, interface_polylines};
 use eulerfsi::solid::interface::{solid_shape, SolidShape};
 use eulerfsi::solid::level_set::redistance::ReinitStats;
 use eulerfsi::solid::solids::{SolidTracker, SolidsShape};
@@ -325,6 +325,37 @@ struct Outputs<'a> {
     stop_after: Option<usize>,
     /// The check of the level set after every step ([`run_monitored`]).
     monitor: Option<LevelSetMonitor<'a>>,
+    /// With `type = "solids"`: the interface curves at the output times, kept in
+    /// `<scene>-interfaces.json` (rewritten at each, like the time series) for the plots of
+    /// the two-particle suites; ParaView reads φ from the VTK files instead.
+    interfaces: Option<InterfaceSnapshots>,
+}
+
+/// The zero level set of φ at each output time: `{"snapshots": [{"t": …, "curves":
+/// [[[x, y], …], …]}, …]}`, closed curves only.
+struct InterfaceSnapshots {
+    path: PathBuf,
+    snapshots: Vec<Value>,
+}
+
+impl InterfaceSnapshots {
+    fn push(
+        &mut self,
+        mesh: &QuadMesh,
+        dofs: &DofMap,
+        phi: &[f64],
+        t: f64,
+    ) -> Result<(), RunError> {
+        let curves: Vec<Value> = interface_polylines(mesh, dofs, phi, INTERFACE_SUBDIVISIONS)
+            .into_iter()
+            .filter(|l| l.closed && l.points.len() >= 3)
+            .map(|l| json!(l.points))
+            .collect();
+        self.snapshots.push(json!({ "t": t, "curves": curves }));
+        let text = serde_json::to_string(&json!({ "snapshots": self.snapshots }))
+            .expect("JSON of numbers");
+        std::fs::write(&self.path, text).map_err(io_error(&self.path))
+    }
 }
 
 /// What a [`LevelSetMonitor`] sees of a solid (or transport) model's state: the nodal
@@ -369,6 +400,14 @@ impl<'a> Outputs<'a> {
             rho: scene.file.physics.rho,
             stop_after: None,
             monitor: None,
+            interfaces: scene
+                .diagnostics
+                .iter()
+                .any(|d| matches!(d, Diagnostic::Solids))
+                .then(|| InterfaceSnapshots {
+                    path: opts.out.join(format!("{}-interfaces.json", scene.name)),
+                    snapshots: Vec::new(),
+                }),
         })
     }
 
@@ -476,6 +515,9 @@ impl<'a> Outputs<'a> {
 
     /// One VTK step of the scene's output fields.
     fn vtk(&mut self, v: &VtkView) -> Result<(), RunError> {
+        if let (Some(snapshots), Some(phi)) = (self.interfaces.as_mut(), v.phi) {
+            snapshots.push(self.mesh, v.dofs, phi, v.t)?;
+        }
         let Some(pvd) = self.pvd.as_mut() else {
             return Ok(());
         };
@@ -548,6 +590,9 @@ fn newton_settings(scene: &Scene, opts: &RunOptions) -> NewtonSettings {
             JacobianUpdate::Krylov(KrylovSettings {
                 max_iterations: n.krylov,
                 chord: (n.jacobian_reuse > 0.0).then_some(n.jacobian_reuse),
+                refresh_after: n
+                    .krylov_refresh
+                    .unwrap_or(KrylovSettings::default().refresh_after),
                 ..KrylovSettings::default()
             })
         } else if n.jacobian_reuse > 0.0 {

@@ -189,6 +189,17 @@ fn check_newton(scene: &Scene) -> Result<(), SceneError> {
             format!("must be at most {MAX_HALVINGS}, got {}", n.max_halvings),
         ));
     }
+    if let Some(k) = n.krylov_refresh {
+        if n.krylov == 0 || k > n.krylov {
+            return Err(bad(
+                "newton.krylov-refresh",
+                format!(
+                    "needs newton.krylov > 0 and must be at most it (krylov = {}), got {k}",
+                    n.krylov
+                ),
+            ));
+        }
+    }
     check_jacobian_reuse(n.jacobian_reuse).map_err(|m| bad("newton.jacobian-reuse", m))
 }
 

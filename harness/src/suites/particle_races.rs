@@ -22,7 +22,9 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 /// A finished scene: its summary, the rows of its time series, the mesh size h.
-type SceneRun = (RunSummary, Vec<Map<String, Value>>, f64);
+/// A scene's run: its summary, the rows of its time series, h, and the interface curves at
+/// its output times (`<scene>-interfaces.json`: `{"snapshots": [{"t", "curves"}]}`).
+type SceneRun = (RunSummary, Vec<Map<String, Value>>, f64, Vec<Value>);
 
 /// Runs a built-in scene with overrides; the summary and the rows of its time series.
 fn run_scene(
@@ -60,8 +62,118 @@ fn run_scene(
         .as_array()
         .map(|r| r.iter().filter_map(|v| v.as_object().cloned()).collect())
         .unwrap_or_default();
+    let snapshots = std::fs::read_to_string(out.join(format!("{}-interfaces.json", scene.name)))
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+        .and_then(|d| d["snapshots"].as_array().cloned())
+        .unwrap_or_default();
     let _ = std::fs::remove_dir_all(&out);
-    Ok((summary, rows, h))
+    Ok((summary, rows, h, snapshots))
+}
+
+/// The times of the roll-over's interface plot: the start, the approach, just after the
+/// swap of the centroids, the walls stopping, the end.
+const ROLL_OVER_SNAPSHOTS: [f64; 5] = [0.0, 2.0, 3.0, 4.0, 10.0];
+
+/// The snapshots at `times` (within 1e-6), as `[{"t", "curves"}]`.
+fn snapshots_at(snapshots: &[Value], times: &[f64]) -> Value {
+    Value::Array(
+        snapshots
+            .iter()
+            .filter(|s| {
+                let t = s["t"].as_f64().unwrap_or(f64::NAN);
+                times.iter().any(|&ts| (t - ts).abs() < 1e-6)
+            })
+            .cloned()
+            .collect(),
+    )
+}
+
+/// The interface chart of each run stored in `meta.interfaces` (one colour per time), as
+/// (file key, SVG): `title` gets the key.
+pub fn interface_svgs(result: &SuiteResult, title: &str) -> Vec<(String, Option<String>)> {
+    let Some(runs) = result.meta.get("interfaces").and_then(Value::as_object) else {
+        return Vec::new();
+    };
+    runs.iter()
+        .map(|(key, snaps)| {
+            let groups: Vec<crate::plots::interfaces::CurveGroup> = snaps
+                .as_array()
+                .map(|a| a.as_slice())
+                .unwrap_or_default()
+                .iter()
+                .map(|s| {
+                    let lines = s["curves"]
+                        .as_array()
+                        .map(|c| c.as_slice())
+                        .unwrap_or_default()
+                        .iter()
+                        .map(|line| {
+                            // closed curves: back to the first point
+                            let mut points = crate::results::f64_pairs(line);
+                            points.extend(points.first().copied());
+                            points
+                        })
+                        .collect();
+                    (
+                        format!("t = {}", s["t"].as_f64().unwrap_or(f64::NAN)),
+                        lines,
+                    )
+                })
+                .collect();
+            let svg = crate::plots::interfaces::interface_chart(
+                &format!("{title}, {key}: interfaces"),
+                &groups,
+            )
+            .ok();
+            (key.clone(), svg)
+        })
+        .collect()
+}
+
+/// Each disk's area change in % against time, `{"t": [..], "area_1": [..], "area_2": [..]}`
+/// from the rows of a run.
+fn area_history(rows: &[Map<String, Value>]) -> Value {
+    let t: Vec<f64> = rows.iter().map(|r| col(r, "t")).collect();
+    let mut out = serde_json::Map::new();
+    out.insert("t".into(), json!(t));
+    for i in 1..=2 {
+        let key = format!("area_{i}");
+        let a0 = rows.first().map_or(f64::NAN, |r| col(r, &key));
+        let change: Vec<f64> = rows
+            .iter()
+            .map(|r| 100.0 * (col(r, &key) - a0) / a0)
+            .collect();
+        out.insert(key, json!(change));
+    }
+    Value::Object(out)
+}
+
+/// The per-disk area change of the runs stored in `meta.areas` against time, one chart.
+pub fn area_history_svg(result: &SuiteResult) -> Option<String> {
+    let runs = result.meta.get("areas")?.as_object()?;
+    let mut curves = Vec::new();
+    for (key, h) in runs {
+        let t = crate::results::f64_array(&h["t"]);
+        for i in 1..=2 {
+            let a = crate::results::f64_array(&h[format!("area_{i}")]);
+            let pts: Vec<(f64, f64)> = t
+                .iter()
+                .zip(&a)
+                .filter(|(_, v)| v.is_finite())
+                .map(|(&x, &y)| (x, y))
+                .collect();
+            curves.push((format!("{key}, disk {i}"), pts));
+        }
+    }
+    crate::plots::lines::line_chart(
+        "two-balls-shear: each disk's area change against time (ours)",
+        "t",
+        "(A − A(0))/A(0) [%]",
+        &curves,
+        Some((0.0, "no change")),
+    )
+    .ok()
 }
 
 fn col(r: &Map<String, Value>, k: &str) -> f64 {
@@ -102,7 +214,7 @@ pub fn run_couette_race(
                 format!("time.t-end={}", 0.8 / v),
                 "output.vtk=false".into(),
             ];
-            let (summary, rows, h) = run_scene(
+            let (summary, rows, h, snapshots) = run_scene(
                 "couette-race",
                 &sets,
                 &format!("couette-{level}-{v}"),
@@ -117,6 +229,11 @@ pub fn run_couette_race(
                     - std::f64::consts::PI
             };
             let crossover = first_sign_change(&rows, lead);
+            // the interfaces at the start, at the output time nearest the crossover, at the end
+            let near = crossover.map_or(f64::NAN, f64::round);
+            let times = [0.0, near, summary.t];
+            let runs = result.meta.entry("interfaces").or_insert_with(|| json!({}));
+            runs[format!("v_wall = {v}, L{level}")] = snapshots_at(&snapshots, &times);
             let min_gap = rows
                 .iter()
                 .map(|r| col(r, "min_gap"))
@@ -252,16 +369,19 @@ pub fn run_two_balls_shear(
             let scene = match bc {
                 "do-nothing" => "two-balls-shear",
                 "periodic" => "two-balls-shear-periodic",
+                "periodic-roll-over" => "two-balls-roll-over",
                 other => {
                     return Err(HarnessError::Other(format!(
-                        "two-balls-shear: unknown bc `{other}`; expected do-nothing or periodic"
+                        "two-balls-shear: unknown bc `{other}`; expected do-nothing, periodic or periodic-roll-over"
                     )))
                 }
             };
-            let cases = if bc == "periodic" {
-                &reinits[..1.min(reinits.len())]
-            } else {
-                reinits
+            let roll_over = [ReinitCase::ours()];
+            let cases = match bc {
+                "periodic" => &reinits[..1.min(reinits.len())],
+                // the roll-over scene with ours (which its own [level-set] also names)
+                "periodic-roll-over" => &roll_over[..],
+                _ => reinits,
             };
             for case in cases {
                 let started = Instant::now();
@@ -272,7 +392,15 @@ pub fn run_two_balls_shear(
                 ];
                 sets.extend(case.sets.iter().cloned());
                 let tag = format!("two-balls-{level}-{bc}-{}", case.label.replace('/', "_"));
-                let (summary, rows, h) = run_scene(scene, &sets, &tag, verbose)?;
+                let (summary, rows, h, snapshots) = run_scene(scene, &sets, &tag, verbose)?;
+                if bc == "periodic-roll-over" {
+                    let runs = result.meta.entry("interfaces").or_insert_with(|| json!({}));
+                    runs[format!("L{level}")] = snapshots_at(&snapshots, &ROLL_OVER_SNAPSHOTS);
+                }
+                if case.label == ReinitCase::ours().label {
+                    let runs = result.meta.entry("areas").or_insert_with(|| json!({}));
+                    runs[format!("{bc} L{level}")] = area_history(&rows);
+                }
                 result.rows.push(two_balls_row(
                     bc,
                     level,
@@ -312,6 +440,46 @@ pub fn run_two_balls_shear(
             "ours_t_reached".into(),
             json!(worst("t_reached", f64::min, f64::INFINITY)),
         );
+    }
+    // the roll-over variant, worst over the levels from 3 on: at level 2 a disk's radius is
+    // one cell (h = 0.25) and the run fails at t = 9.1 (Newton), after the roll-over
+    let rolls: Vec<&Row> = result
+        .rows
+        .iter()
+        .filter(|r| r["bc"] == json!("periodic-roll-over") && r["level"].as_u64() >= Some(3))
+        .collect();
+    if !rolls.is_empty() {
+        let worst = |k: &str, f: fn(f64, f64) -> f64, init: f64| {
+            rolls
+                .iter()
+                .map(|r| r[k].as_f64().unwrap_or(f64::NAN))
+                .fold(init, |a, v| if v.is_nan() { f64::NAN } else { f(a, v) })
+        };
+        for (key, column, f, init) in [
+            (
+                "roll_over_t",
+                "roll_over_t",
+                f64::max as fn(f64, f64) -> f64,
+                0.0,
+            ),
+            ("roll_over_t_reached", "t_reached", f64::min, f64::INFINITY),
+            (
+                "roll_over_max_area_change_pct",
+                "max_area_change_pct",
+                f64::max,
+                0.0,
+            ),
+            (
+                "roll_over_radius_dev_end_h",
+                "radius_dev_end_h",
+                f64::max,
+                0.0,
+            ),
+        ] {
+            result
+                .summary
+                .insert(key.into(), json!(worst(column, f, init)));
+        }
     }
     result
         .meta
@@ -471,6 +639,26 @@ impl super::Suite for CouetteRace {
     fn bounds(&self, _: &SuiteResult) -> Vec<crate::results::Bound> {
         Vec::new()
     }
+    /// The interfaces at the start, near the crossover and at the end of each run.
+    fn plots(
+        &self,
+        r: &SuiteResult,
+        dir: &std::path::Path,
+        stem: &str,
+    ) -> std::io::Result<Vec<crate::plots::PlotFile>> {
+        let mut out = Vec::new();
+        for (key, svg) in interface_svgs(r, "couette-race") {
+            let file = key.replace(" = ", "").replace(", ", "-");
+            crate::plots::save(
+                dir,
+                format!("{stem}-interfaces-{file}.svg"),
+                svg,
+                format!("couette-race, {key}: the interfaces at the start, near the crossover and at the end"),
+                &mut out,
+            )?;
+        }
+        Ok(out)
+    }
 }
 
 /// Suite `two-balls-shear`.
@@ -495,7 +683,7 @@ impl super::Suite for TwoBallsShear {
         reinits.push(ReinitCase::ours());
         run_two_balls_shear(
             levels,
-            &["do-nothing", "periodic"],
+            &["do-nothing", "periodic", "periodic-roll-over"],
             &reinits,
             10.0,
             o.verbose,
@@ -516,21 +704,48 @@ impl super::Suite for TwoBallsShear {
             "two-balls-shear: the worst disk's area change against the run's wall time, per reinitialisation".into(),
             &mut out,
         )?;
+        crate::plots::save(
+            dir,
+            format!("{stem}-area.svg"),
+            area_history_svg(r),
+            "two-balls-shear: each disk's area change against time, ours (do-nothing) and the roll-over".into(),
+            &mut out,
+        )?;
+        for (key, svg) in interface_svgs(r, "two-balls-roll-over") {
+            crate::plots::save(
+                dir,
+                format!("{stem}-roll-over-{key}.svg"),
+                svg,
+                format!("two-balls-roll-over, {key}: the interfaces at t = 0, 2, 3, 4, 10"),
+                &mut out,
+            )?;
+        }
         Ok(out)
     }
     /// Ours (fast brute force every 5 sub-steps with the global area correction) must run
     /// do-nothing two-balls-shear to T = 10 with each disk's area within 1 % and the radius
-    /// deviation at the end below 2h. (No roll-over bound: SPEC §4's set-up lets none happen,
-    /// the disks end ±0.49 apart.)
+    /// deviation at the end below 2h. SPEC §4's periodic set-up lets no roll-over happen
+    /// (the disks end 0.95 apart), so the roll-over is judged on `two-balls-roll-over`:
+    /// the centroids' x order swaps while the walls move (t ≤ 4), the run reaches T = 10,
+    /// each disk's area stays within 1 % and it has recovered its shape to 2h at T.
     fn bounds(&self, r: &SuiteResult) -> Vec<crate::results::Bound> {
         use crate::results::Bound;
-        if !r.summary.contains_key("ours_t_reached") {
-            return Vec::new();
+        let mut bounds = Vec::new();
+        if r.summary.contains_key("ours_t_reached") {
+            bounds.extend([
+                Bound::ceiling("ours_max_area_change_pct", 1.0),
+                Bound::ceiling("ours_radius_dev_end_h", 2.0),
+                Bound::floor("ours_t_reached", 10.0 - 1e-9),
+            ]);
         }
-        vec![
-            Bound::ceiling("ours_max_area_change_pct", 1.0),
-            Bound::ceiling("ours_radius_dev_end_h", 2.0),
-            Bound::floor("ours_t_reached", 10.0 - 1e-9),
-        ]
+        if r.summary.contains_key("roll_over_t") {
+            bounds.extend([
+                Bound::ceiling("roll_over_t", 4.0),
+                Bound::floor("roll_over_t_reached", 10.0 - 1e-9),
+                Bound::ceiling("roll_over_max_area_change_pct", 1.0),
+                Bound::ceiling("roll_over_radius_dev_end_h", 2.0),
+            ]);
+        }
+        bounds
     }
 }

@@ -163,6 +163,15 @@ impl Assembler {
         }
     }
 
+    /// Sets the components of the constrained dofs to zero.
+    pub fn zero_constrained(&self, v: &mut [f64]) {
+        for (x, &c) in v.iter_mut().zip(&self.constrained) {
+            if c {
+                *x = 0.0;
+            }
+        }
+    }
+
     pub fn is_constrained(&self, dof: usize) -> bool {
         self.constrained[dof]
     }

@@ -237,7 +237,7 @@ impl Restorable for FluidSolidState {
         if self.inflow_nodes != s.inflow_nodes {
             let constraints = self.inflow_constraints(&s.inflow_nodes);
             self.base.disc.set_varying_constraints(constraints);
-            self.base.jacobian.invalidate();
+            self.base.jacobian.constraints_changed();
         }
         self.inflow_nodes = s.inflow_nodes.clone();
         self.inflow_changes = s.inflow_changes;
@@ -442,7 +442,8 @@ impl ThetaProblem for FluidSolidFlow<'_> {
     /// Sets the Dirichlet velocity to its data at time `t_new`, decides the inflow nodes
     /// from the velocity now in the state, constrains B (and φ for `blended`) there and sets
     /// B to its data. When the inflow nodes change, the constrained rows of the Jacobian do
-    /// too, and the kept factorisation is dropped.
+    /// too: the kept factorisation is dropped, or with Krylov acceleration kept as FGMRES'
+    /// preconditioner ([`crate::newton::JacobianCache::constraints_changed`]).
     fn prepare(&self, state: &mut FluidSolidState, t_new: f64) {
         let base = &mut state.base;
         apply_velocity_data(&base.disc, &self.boundary, &mut base.x, t_new);
@@ -470,7 +471,7 @@ impl ThetaProblem for FluidSolidFlow<'_> {
         if inflow != state.inflow_nodes {
             let constraints = state.inflow_constraints(&inflow);
             state.base.disc.set_varying_constraints(constraints);
-            state.base.jacobian.invalidate();
+            state.base.jacobian.constraints_changed();
             state.inflow_nodes = inflow;
             state.inflow_changes += 1;
         }

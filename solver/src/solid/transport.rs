@@ -70,7 +70,7 @@ impl Restorable for TransportState {
             let phi = self.base.dofs().offset(Field::Phi);
             let constraints = inflow.iter().map(|k| phi + k).collect();
             self.base.disc.set_varying_constraints(constraints);
-            self.base.jacobian.invalidate();
+            self.base.jacobian.constraints_changed();
             self.inflow_nodes = inflow.clone();
         }
     }
@@ -135,7 +135,7 @@ impl ThetaProblem for TransportProblem<'_> {
             let phi = state.base.dofs().offset(Field::Phi);
             let constraints = inflow.iter().map(|k| phi + k).collect();
             state.base.disc.set_varying_constraints(constraints);
-            state.base.jacobian.invalidate();
+            state.base.jacobian.constraints_changed();
             state.inflow_nodes = inflow;
         }
     }

@@ -316,7 +316,6 @@ pub fn step<P: ThetaProblem>(
         }
         ts.jacobian
             .set_scaling(scaled.map(|(kf, _)| ts.disc.operator_scaling(kf / ki)));
-        ts.jacobian.set_foreign(scaled.is_some() && !equivalent);
         let factorisations = ts.jacobian.factorisations;
         let result = problem.with_kernel(ki, theta, t_old, t_new, &mut |kernel| {
             let mut system = StepSystem {
@@ -382,5 +381,8 @@ impl NonlinearSystem for StepSystem<'_> {
     }
     fn new_matrix(&self) -> CscMatrix {
         self.asm.new_matrix()
+    }
+    fn project_constrained(&self, v: &mut [f64]) {
+        self.asm.zero_constrained(v);
     }
 }
