@@ -171,23 +171,6 @@ pub fn f64_array(v: &Value) -> Vec<f64> {
         .unwrap_or_default()
 }
 
-/// A JSON array of [x, y] pairs as points (NaN for an entry that is not a number).
-pub fn f64_pairs(v: &Value) -> Vec<(f64, f64)> {
-    v.as_array()
-        .map(|a| {
-            a.iter()
-                .map(|p| {
-                    let xy = f64_array(p);
-                    (
-                        xy.first().copied().unwrap_or(f64::NAN),
-                        xy.get(1).copied().unwrap_or(f64::NAN),
-                    )
-                })
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
 /// A numeric field of a row, if present.
 pub fn num(row: &Row, key: &str) -> Option<f64> {
     row.get(key).and_then(Value::as_f64)

@@ -189,7 +189,7 @@ impl Forcing {
 /// Jacobian. Owned by the caller and passed to [`solve_with_cache`] together with the same
 /// solver, so the factorisation survives from one Newton solve to the next (e.g. across time
 /// steps). Call [`JacobianCache::invalidate`] when the operator changes (new step size, new
-/// θ, new mesh).
+/// θ, new mesh), [`JacobianCache::constraints_changed`] when only the constrained rows do.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct JacobianCache {
     valid: bool,
@@ -265,6 +265,8 @@ impl JacobianCache {
     /// checkpoint kept, so that it takes the same Newton iterates as the run that wrote it.
     pub fn set_factored(&mut self) {
         self.valid = true;
+        // factored with the current constrained rows
+        self.rows_differ = false;
     }
 }
 

@@ -150,16 +150,17 @@ fn b_is_fixed_at_inflow_nodes_only() {
 }
 
 /// The inflow nodes of B change from step to step once the walls stop (the velocity on the
-/// do-nothing sides is nearly zero and flickers in sign), which changes the constrained rows
-/// of the Jacobian. Newton–Krylov keeps the factorisation as FGMRES' preconditioner across
-/// such changes instead of refactorising at each: fewer factorisations than steps with an
-/// inflow change, the same solution within Newton's tolerance as exact Newton.
+/// do-nothing sides is nearly zero and flickers in sign: at level 4 at 103 of the 120 steps
+/// to t = 12), which changes the constrained rows of the Jacobian. Without Krylov each change
+/// costs a factorisation; Newton–Krylov keeps the factorisation as FGMRES' preconditioner
+/// across them (27 factorisations measured), and the solution is the same within Newton's
+/// tolerance.
 #[test]
 fn newton_krylov_keeps_the_factorisation_when_the_inflow_nodes_change() {
     use eulerfsi_harness::scene::resolve;
-    use eulerfsi_harness::scene::run::{run, RunOptions};
+    use eulerfsi_harness::scene::run::{run, RunOptions, RunSummary};
     let go = |extra: &[&str]| {
-        let mut sets: Vec<String> = ["level=3", "time.t-end=4", "output.vtk=false"]
+        let mut sets: Vec<String> = ["level=4", "output.vtk=false"]
             .iter()
             .map(|s| s.to_string())
             .collect();
@@ -183,21 +184,26 @@ fn newton_krylov_keeps_the_factorisation_when_the_inflow_nodes_change() {
         assert!(s.failure.is_none(), "{extra:?}: {:?}", s.failure);
         s
     };
-    let exact = go(&["newton.jacobian-reuse=0"]);
-    let krylov = go(&["newton.jacobian-reuse=0", "newton.krylov=20"]);
-    assert_eq!(exact.factorisations, exact.newton_iterations);
+    // the scene's chord steps (jacobian-reuse = 0.3), then with FGMRES on the kept LU
+    let chord = go(&[]);
+    let krylov = go(&["newton.krylov=20"]);
+    assert_eq!(chord.steps, 120);
     assert!(
-        2 * krylov.factorisations < exact.steps,
-        "{} factorisations for {} steps",
+        2 * chord.factorisations > chord.steps,
+        "chord steps: {} factorisations for {} steps",
+        chord.factorisations,
+        chord.steps
+    );
+    assert!(
+        3 * krylov.factorisations <= krylov.steps,
+        "Newton–Krylov: {} factorisations for {} steps",
         krylov.factorisations,
-        exact.steps
+        krylov.steps
     );
     assert!(krylov.linear_iterations > 0);
-    let last = |s: &eulerfsi_harness::scene::run::RunSummary, k: &str| {
-        s.last.iter().find(|(c, _)| c == k).map(|p| p.1).unwrap()
-    };
+    let last = |s: &RunSummary, k: &str| s.last.iter().find(|(c, _)| c == k).map(|p| p.1).unwrap();
     for k in ["area", "taylor_d", "radius_dev"] {
-        let (a, b) = (last(&exact, k), last(&krylov, k));
+        let (a, b) = (last(&chord, k), last(&krylov, k));
         assert!((a - b).abs() <= 1e-6 * a.abs().max(1e-3), "{k}: {a} vs {b}");
     }
 }

@@ -9,6 +9,23 @@ use super::{draw_legend, legend_width, numeric_label_order, LegendEntry, LegendK
 /// Size of the square charts in pixels.
 pub const SQUARE: (u32, u32) = (560, 560);
 
+/// Polylines as JSON, `[{"closed": …, "points": [[x, y], …]}, …]`: how the interface
+/// snapshots are stored (a scene's `<scene>-interfaces.json`, `meta.interfaces` of the
+/// area table and the two-particle suites).
+pub fn polylines_json(lines: &[eulerfsi::solid::interface::Polyline]) -> serde_json::Value {
+    serde_json::Value::Array(
+        lines
+            .iter()
+            .map(|l| {
+                serde_json::json!({
+                    "closed": l.closed,
+                    "points": l.points.iter().map(|p| serde_json::json!([p[0], p[1]])).collect::<Vec<_>>(),
+                })
+            })
+            .collect(),
+    )
+}
+
 /// (label, polylines) of one group of interface curves drawn in one colour.
 pub type CurveGroup = (String, Vec<Vec<(f64, f64)>>);
 

@@ -209,7 +209,14 @@ pub fn run(req: &ReportRequest) -> Result<ReportOutcome, Box<dyn std::error::Err
                     r.set_bounds(s.bounds(r));
                 }
             }
-            None => results.push(other),
+            None => {
+                // a suite run separately (`verify --json`) is judged by its own bounds here
+                let mut other = other;
+                if let Some(s) = suites::by_name(&other.suite) {
+                    other.set_bounds(s.bounds(&other));
+                }
+                results.push(other)
+            }
         }
     }
     let mut info = RunInfo::collect();

@@ -594,8 +594,11 @@ impl NewtonTable {
     /// Off by default: on the dfg-2d2 scene at level 1 (t ≤ 2, Δt = 0.01, jacobian-reuse
     /// 0.5, a loaded machine) Krylov 20 made Crank–Nicolson slower (21.2 s against 16.3 s)
     /// and Fractional-Step-θ only a little faster (41.6 s against 46.6 s): the chord steps
-    /// on the foreign factorisation keep contracting, so FGMRES rarely takes over. It also
-    /// changes Newton's iterates, so the default keeps every scene's numbers as they were.
+    /// on the factorisation of the other sub-step keep contracting, so FGMRES rarely takes
+    /// over (measured before the sub-steps shared a scaled factorisation). The elastic
+    /// scenes gain from it from level 5 on (cylinder-shear to t = 12: level 5 21.5 s
+    /// against 72.3 s), but it changes Newton's iterates, and the stability map's Newton
+    /// failures were measured without it, so the default keeps every scene as it was.
     fn default_krylov() -> usize {
         0
     }

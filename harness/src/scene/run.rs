@@ -46,8 +46,9 @@ use super::{
 };
 use crate::common::{make_solver, HarnessError};
 
-/// Sub-grid of a cut cell for the interface curves of the shape diagnostic.
-const INTERFACE_SUBDIVISIONS: usize = 4;
+/// Sub-grid of a cut cell for the interface curves (the shape diagnostics, the interface
+/// snapshots, the area table).
+pub const INTERFACE_SUBDIVISIONS: usize = 4;
 
 /// How to run.
 #[derive(Debug, Clone)]
@@ -332,7 +333,9 @@ struct Outputs<'a> {
 }
 
 /// The zero level set of φ at each output time: `{"snapshots": [{"t": …, "curves":
-/// [[[x, y], …], …]}, …]}`, closed curves only.
+/// [{"closed": …, "points": [[x, y], …]}, …]}, …]}` (the curves as the area table keeps
+/// them, [`crate::plots::interfaces::polylines_json`]). A run continued from a checkpoint
+/// has the snapshots from its restart on.
 struct InterfaceSnapshots {
     path: PathBuf,
     snapshots: Vec<Value>,
@@ -346,12 +349,9 @@ impl InterfaceSnapshots {
         phi: &[f64],
         t: f64,
     ) -> Result<(), RunError> {
-        let curves: Vec<Value> = interface_polylines(mesh, dofs, phi, INTERFACE_SUBDIVISIONS)
-            .into_iter()
-            .filter(|l| l.closed && l.points.len() >= 3)
-            .map(|l| json!(l.points))
-            .collect();
-        self.snapshots.push(json!({ "t": t, "curves": curves }));
+        let lines = interface_polylines(mesh, dofs, phi, INTERFACE_SUBDIVISIONS);
+        self.snapshots
+            .push(json!({ "t": t, "curves": crate::plots::interfaces::polylines_json(&lines) }));
         let text = serde_json::to_string(&json!({ "snapshots": self.snapshots }))
             .expect("JSON of numbers");
         std::fs::write(&self.path, text).map_err(io_error(&self.path))

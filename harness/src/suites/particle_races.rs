@@ -75,58 +75,40 @@ fn run_scene(
 /// swap of the centroids, the walls stopping, the end.
 const ROLL_OVER_SNAPSHOTS: [f64; 5] = [0.0, 2.0, 3.0, 4.0, 10.0];
 
-/// The snapshots at `times` (within 1e-6), as `[{"t", "curves"}]`.
+/// The snapshots at `times` (within 1e-6) as `meta.interfaces` keeps them for a run: the
+/// time (one decimal) → its curves, the schema of the area table's charts.
 fn snapshots_at(snapshots: &[Value], times: &[f64]) -> Value {
-    Value::Array(
-        snapshots
-            .iter()
-            .filter(|s| {
-                let t = s["t"].as_f64().unwrap_or(f64::NAN);
-                times.iter().any(|&ts| (t - ts).abs() < 1e-6)
-            })
-            .cloned()
-            .collect(),
-    )
+    let mut out = serde_json::Map::new();
+    for s in snapshots {
+        let t = s["t"].as_f64().unwrap_or(f64::NAN);
+        if times.iter().any(|&ts| (t - ts).abs() < 1e-6) {
+            out.insert(format!("{t:.1}"), s["curves"].clone());
+        }
+    }
+    Value::Object(out)
 }
 
-/// The interface chart of each run stored in `meta.interfaces` (one colour per time), as
+/// The interface chart of each run in `meta.interfaces` (one colour per time), as
 /// (file key, SVG): `title` gets the key.
 pub fn interface_svgs(result: &SuiteResult, title: &str) -> Vec<(String, Option<String>)> {
-    let Some(runs) = result.meta.get("interfaces").and_then(Value::as_object) else {
-        return Vec::new();
-    };
-    runs.iter()
-        .map(|(key, snaps)| {
-            let groups: Vec<crate::plots::interfaces::CurveGroup> = snaps
-                .as_array()
-                .map(|a| a.as_slice())
-                .unwrap_or_default()
+    use crate::suites::area_table::render::{interface, interface_keys};
+    interface_keys(result)
+        .into_iter()
+        .map(|key| {
+            let times: Vec<String> = result.meta["interfaces"][&key]
+                .as_object()
+                .map(|m| m.keys().cloned().collect())
+                .unwrap_or_default();
+            let groups: Vec<crate::plots::interfaces::CurveGroup> = times
                 .iter()
-                .map(|s| {
-                    let lines = s["curves"]
-                        .as_array()
-                        .map(|c| c.as_slice())
-                        .unwrap_or_default()
-                        .iter()
-                        .map(|line| {
-                            // closed curves: back to the first point
-                            let mut points = crate::results::f64_pairs(line);
-                            points.extend(points.first().copied());
-                            points
-                        })
-                        .collect();
-                    (
-                        format!("t = {}", s["t"].as_f64().unwrap_or(f64::NAN)),
-                        lines,
-                    )
-                })
+                .map(|t| (format!("t = {t}"), interface(result, &key, t)))
                 .collect();
             let svg = crate::plots::interfaces::interface_chart(
                 &format!("{title}, {key}: interfaces"),
                 &groups,
             )
             .ok();
-            (key.clone(), svg)
+            (key, svg)
         })
         .collect()
 }
@@ -493,7 +475,7 @@ pub fn run_two_balls_shear(
     );
     result.meta.insert(
         "description".into(),
-        json!("max_area_change_pct: the worst disk's largest |A(t) − A(0)|/A(0) over the run; roll_over_t: the first time the centroids' x order swaps (null: never); radius_dev_end_h: the larger of the two disks' max | |x − c| − r | at the end, in units of h; t_fail, fail_reason: the first time a disk's area is off by > 1 %, a disk has no curve or there are more curves than disks, or |∇φ| on the interface leaves [0.5, 2] (null: never; failure is the solver's, empty when the run reached t_end); reinit_calls, reinit_s: the post-step reinitialisations and their seconds (implicit acts inside the transport step: 0 calls). Thesis failure times (do-nothing sides): implicit ≈ 1, brute force ≈ 2, clipping ≈ 6."),
+        json!("max_area_change_pct: the worst disk's largest |A(t) − A(0)|/A(0) over the run; roll_over_t: the first time the centroids' x order swaps (null: never); radius_dev_end_h: the larger of the two disks' max | |x − c| − r | at the end, in units of h; t_fail, fail_reason: the first time a disk's area is off by > 1 %, a disk has no curve or there are more curves than disks, or |∇φ| on the interface leaves [0.5, 2] (null: never; failure is the solver's, empty when the run reached t_end); reinit_calls, reinit_s: the post-step reinitialisations and their seconds (implicit acts inside the transport step: 0 calls). Thesis failure times (do-nothing sides): implicit ≈ 1, brute force ≈ 2, clipping ≈ 6. bc periodic-roll-over: the scene two-balls-roll-over (ours: walls ±1 until t = 4, disks 0.9 apart, streamline-diffusion B), because in SPEC §4's periodic set-up the disks never meet; judged from level 3 on."),
     );
     Ok(result)
 }

@@ -16,7 +16,8 @@
 //! value there, as the standalone level-set transport does ([`crate::solid::level_set::Inflow`]).
 //! The inflow nodes are decided at each sub-step from the velocity the step starts from
 //! (the new Dirichlet data where there is some, the old velocity on do-nothing parts); when
-//! they change, so do the constrained rows, and the kept factorisation is dropped.
+//! they change, so do the constrained rows, and the kept factorisation is dropped (with
+//! Krylov acceleration it stays FGMRES' preconditioner, [`crate::newton`]).
 //!
 //! The pressure unknown is p̃ = p − ½ G tr S ([`crate::solid::elastic`], [`StressForm`]); the
 //! physical pressure is [`FluidSolidFlow::physical_pressure`].

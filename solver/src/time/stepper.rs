@@ -297,7 +297,8 @@ pub fn step<P: ThetaProblem>(
         // The kept factorisation is of the operator (k_f, θ_f). With k_f θ_f = kᵢ θᵢ it is
         // the current operator's up to diagonal scalings (`OperatorScaling`: every
         // Fractional-Step-θ sub-step, Crank–Nicolson after the backward Euler start-up), so
-        // it is used as the current one's: chord steps, renewed when they stop contracting.
+        // it is used as the current one's: chord steps, renewed when they stop contracting
+        // (with Krylov acceleration FGMRES on it takes over instead).
         // Otherwise (a new step size of the adaptive Δt, a retried step) it is kept only with
         // Krylov acceleration, scaled to match the mass term, as the preconditioner of
         // FGMRES, which solves with the current Jacobian: a new step size costs a few Krylov

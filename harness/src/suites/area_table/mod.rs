@@ -32,8 +32,8 @@ use crate::setups::formulation::DEFAULT_RELAX_TIME;
 
 pub mod render;
 
-/// Sub-grid of a cut cell for the interface polylines.
-pub const INTERFACE_SUBDIVISIONS: usize = 4;
+pub use crate::plots::interfaces::polylines_json;
+pub use crate::scene::run::INTERFACE_SUBDIVISIONS;
 
 /// Interfaces are kept at these times (t = 0, maximum stretch, recovered).
 pub const SNAPSHOT_TIMES: [f64; 3] = [0.0, 2.0, 12.0];
@@ -370,20 +370,6 @@ pub fn run_key(formulation: &str, level: usize, dt: f64, variant: &str) -> Strin
         key.push_str(variant);
     }
     key
-}
-
-pub fn polylines_json(lines: &[Polyline]) -> Value {
-    Value::Array(
-        lines
-            .iter()
-            .map(|l| {
-                json!({
-                    "closed": l.closed,
-                    "points": l.points.iter().map(|p| json!([p[0], p[1]])).collect::<Vec<_>>(),
-                })
-            })
-            .collect(),
-    )
 }
 
 pub fn run(cfg: &AreaTableConfig) -> Result<SuiteResult, HarnessError> {
