@@ -21,7 +21,6 @@ fn scratch(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("eulerfsi-{name}-{}", std::process::id()))
 }
 
-/// A finished scene: its summary, the rows of its time series, the mesh size h.
 /// A scene's run: its summary, the rows of its time series, h, and the interface curves at
 /// its output times (`<scene>-interfaces.json`: `{"snapshots": [{"t", "curves"}]}`).
 type SceneRun = (RunSummary, Vec<Map<String, Value>>, f64, Vec<Value>);
@@ -405,11 +404,7 @@ pub fn run_two_balls_shear(
         })
         .collect();
     if !ours.is_empty() {
-        let worst = |k: &str, f: fn(f64, f64) -> f64, init: f64| {
-            ours.iter()
-                .map(|r| r[k].as_f64().unwrap_or(f64::NAN))
-                .fold(init, |a, v| if v.is_nan() { f64::NAN } else { f(a, v) })
-        };
+        let worst = |k: &str, f: fn(f64, f64) -> f64, init: f64| worst_over(&ours, k, f, init);
         result.summary.insert(
             "ours_max_area_change_pct".into(),
             json!(worst("max_area_change_pct", f64::max, 0.0)),
@@ -431,12 +426,7 @@ pub fn run_two_balls_shear(
         .filter(|r| r["bc"] == json!("periodic-roll-over") && r["level"].as_u64() >= Some(3))
         .collect();
     if !rolls.is_empty() {
-        let worst = |k: &str, f: fn(f64, f64) -> f64, init: f64| {
-            rolls
-                .iter()
-                .map(|r| r[k].as_f64().unwrap_or(f64::NAN))
-                .fold(init, |a, v| if v.is_nan() { f64::NAN } else { f(a, v) })
-        };
+        let worst = |k: &str, f: fn(f64, f64) -> f64, init: f64| worst_over(&rolls, k, f, init);
         for (key, column, f, init) in [
             (
                 "roll_over_t",
@@ -478,6 +468,14 @@ pub fn run_two_balls_shear(
         json!("max_area_change_pct: the worst disk's largest |A(t) − A(0)|/A(0) over the run; roll_over_t: the first time the centroids' x order swaps (null: never); radius_dev_end_h: the larger of the two disks' max | |x − c| − r | at the end, in units of h; t_fail, fail_reason: the first time a disk's area is off by > 1 %, a disk has no curve or there are more curves than disks, or |∇φ| on the interface leaves [0.5, 2] (null: never; failure is the solver's, empty when the run reached t_end); reinit_calls, reinit_s: the post-step reinitialisations and their seconds (implicit acts inside the transport step: 0 calls). Thesis failure times (do-nothing sides): implicit ≈ 1, brute force ≈ 2, clipping ≈ 6. bc periodic-roll-over: the scene two-balls-roll-over (ours: walls ±1 until t = 4, disks 0.9 apart, streamline-diffusion B), because in SPEC §4's periodic set-up the disks never meet; judged from level 3 on."),
     );
     Ok(result)
+}
+
+/// `f` folded over column `k` of the rows from `init`; NaN when a row has no number there
+/// (a missing value must not pass a bound unseen).
+fn worst_over(rows: &[&Row], k: &str, f: fn(f64, f64) -> f64, init: f64) -> f64 {
+    rows.iter()
+        .map(|r| r[k].as_f64().unwrap_or(f64::NAN))
+        .fold(init, |a, v| if v.is_nan() { f64::NAN } else { f(a, v) })
 }
 
 /// The thesis' reported failure times of its remedies (thesis §4.2.2).
