@@ -153,12 +153,13 @@ fn b_is_fixed_at_inflow_nodes_only() {
 /// do-nothing sides is nearly zero and flickers in sign: at level 4 at 103 of the 120 steps
 /// to t = 12), which changes the constrained rows of the Jacobian. Without Krylov each change
 /// costs a factorisation; Newton–Krylov keeps the factorisation as FGMRES' preconditioner
-/// across them (27 factorisations measured), and the solution is the same within Newton's
+/// across them (22 factorisations measured), and the solution is the same within Newton's
 /// tolerance.
 #[test]
 fn newton_krylov_keeps_the_factorisation_when_the_inflow_nodes_change() {
     use eulerfsi_harness::scene::resolve;
-    use eulerfsi_harness::scene::run::{run, RunOptions, RunSummary};
+    use eulerfsi_harness::scene::run::RunSummary;
+    use eulerfsi_tests::run_quietly;
     let go = |extra: &[&str]| {
         let mut sets: Vec<String> = ["level=4", "output.vtk=false"]
             .iter()
@@ -171,15 +172,7 @@ fn newton_krylov_keeps_the_factorisation_when_the_inflow_nodes_change() {
             std::process::id(),
             extra.len()
         ));
-        let s = run(
-            &scene,
-            &RunOptions {
-                out: out.clone(),
-                progress: false,
-                verbose: false,
-            },
-        )
-        .unwrap();
+        let s = run_quietly(&scene, &out);
         let _ = std::fs::remove_dir_all(&out);
         assert!(s.failure.is_none(), "{extra:?}: {:?}", s.failure);
         s

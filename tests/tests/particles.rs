@@ -3,7 +3,7 @@
 //! as a control run.
 
 use eulerfsi_harness::scene::resolve;
-use eulerfsi_harness::scene::run::{run, RunOptions};
+use eulerfsi_tests::run_quietly;
 
 /// G = 0 is a valid shear modulus (the control run of a sweep: no elastic stress); a
 /// negative one is a one-line error; a body force is for the flow models only.
@@ -46,15 +46,7 @@ fn the_two_balls_scenes_report_each_disk() {
         .unwrap();
         let out =
             std::env::temp_dir().join(format!("eulerfsi-particles-{}-{name}", std::process::id()));
-        let summary = run(
-            &scene,
-            &RunOptions {
-                out: out.clone(),
-                progress: false,
-                verbose: false,
-            },
-        )
-        .unwrap();
+        let summary = run_quietly(&scene, &out);
         assert!(summary.failure.is_none(), "{name}: {:?}", summary.failure);
         let last: std::collections::HashMap<String, f64> = summary.last.into_iter().collect();
         assert_eq!(last["curves"], 2.0, "{name}");
@@ -90,15 +82,7 @@ fn the_roll_over_scene_swaps_the_centroids_x_order() {
     )
     .unwrap();
     let out = std::env::temp_dir().join(format!("eulerfsi-roll-over-{}", std::process::id()));
-    let summary = run(
-        &scene,
-        &RunOptions {
-            out: out.clone(),
-            progress: false,
-            verbose: false,
-        },
-    )
-    .unwrap();
+    let summary = run_quietly(&scene, &out);
     // the interface curves at the output times (output.dt = 1) and of the last state, two
     // closed curves each
     let text = std::fs::read_to_string(out.join("two-balls-roll-over-interfaces.json")).unwrap();

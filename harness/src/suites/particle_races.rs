@@ -112,6 +112,22 @@ pub fn interface_svgs(result: &SuiteResult, title: &str) -> Vec<(String, Option<
         .collect()
 }
 
+/// Saves the chart of each run in `meta.interfaces` ([`interface_svgs`]) as `file(key)`,
+/// captioned "`title`, key: `what`".
+fn save_interface_charts(
+    r: &SuiteResult,
+    title: &str,
+    file: impl Fn(&str) -> String,
+    what: &str,
+    dir: &std::path::Path,
+    out: &mut Vec<crate::plots::PlotFile>,
+) -> std::io::Result<()> {
+    for (key, svg) in interface_svgs(r, title) {
+        crate::plots::save(dir, file(&key), svg, format!("{title}, {key}: {what}"), out)?;
+    }
+    Ok(())
+}
+
 /// Each disk's area change in % against time, `{"t": [..], "area_1": [..], "area_2": [..]}`
 /// from the rows of a run.
 fn area_history(rows: &[Map<String, Value>]) -> Value {
@@ -627,16 +643,17 @@ impl super::Suite for CouetteRace {
         stem: &str,
     ) -> std::io::Result<Vec<crate::plots::PlotFile>> {
         let mut out = Vec::new();
-        for (key, svg) in interface_svgs(r, "couette-race") {
-            let file = key.replace(" = ", "").replace(", ", "-");
-            crate::plots::save(
-                dir,
-                format!("{stem}-interfaces-{file}.svg"),
-                svg,
-                format!("couette-race, {key}: the interfaces at the start, near the crossover and at the end"),
-                &mut out,
-            )?;
-        }
+        save_interface_charts(
+            r,
+            "couette-race",
+            |key| {
+                let file = key.replace(" = ", "").replace(", ", "-");
+                format!("{stem}-interfaces-{file}.svg")
+            },
+            "the interfaces at the start, near the crossover and at the end",
+            dir,
+            &mut out,
+        )?;
         Ok(out)
     }
 }
@@ -691,15 +708,14 @@ impl super::Suite for TwoBallsShear {
             "two-balls-shear: each disk's area change against time, ours (do-nothing) and the roll-over".into(),
             &mut out,
         )?;
-        for (key, svg) in interface_svgs(r, "two-balls-roll-over") {
-            crate::plots::save(
-                dir,
-                format!("{stem}-roll-over-{key}.svg"),
-                svg,
-                format!("two-balls-roll-over, {key}: the interfaces at t = 0, 2, 3, 4, 10"),
-                &mut out,
-            )?;
-        }
+        save_interface_charts(
+            r,
+            "two-balls-roll-over",
+            |key| format!("{stem}-roll-over-{key}.svg"),
+            "the interfaces at t = 0, 2, 3, 4, 10",
+            dir,
+            &mut out,
+        )?;
         Ok(out)
     }
     /// Ours (fast brute force every 5 sub-steps with the global area correction) must run
