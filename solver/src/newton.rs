@@ -345,6 +345,10 @@ pub enum NewtonError {
     },
 }
 
+/// The linear residual an iterative solver is asked for, as a fraction of Newton's tolerance
+/// ([`LinearSolver::set_target_residual`]).
+const LINEAR_TARGET: f64 = 0.1;
+
 fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
@@ -510,8 +514,11 @@ pub fn solve_with_cache(
             previous = Some((res, 0.0));
         }
         if kind != StepKind::Krylov {
-            // δ = −M⁻¹ R: exact for a fresh factorisation, a chord step otherwise
+            // δ = −M⁻¹ R: exact for a fresh factorisation, a chord step otherwise. An
+            // iterative M is asked for a linear residual below Newton's tolerance, so that
+            // an exact step can end the iteration (a linear problem in one step)
             let t = Instant::now();
+            solver.set_target_residual(Some(LINEAR_TARGET * tol));
             delta.iter_mut().zip(&r).for_each(|(d, v)| *d = -v);
             cache.solve_kept(solver, &mut delta).map_err(linear(k))?;
             system.project_constrained(&mut delta);

@@ -62,6 +62,11 @@ pub trait LinearSolver: Send {
     fn iterations(&self) -> usize {
         0
     }
+    /// For an iterative solver: also stop only once ‖b − A x‖₂ ≤ `target` (absolute), if
+    /// that is tighter than its own relative tolerance; `None` clears it. Newton sets it
+    /// below its own tolerance, so that the step of a linear problem (Stokes) ends Newton
+    /// at once instead of leaving rel_tol ‖R₀‖ for a second solve. Direct solvers ignore it.
+    fn set_target_residual(&mut self, _target: Option<f64>) {}
 }
 
 /// Linear solver names: the back ends accepted by [`solver_by_name`] and

@@ -95,14 +95,17 @@ impl Default for MultigridSettings {
 }
 
 /// The solver names of the multigrid (`crate::discretisation::linear_solver`): `mg` is FGMRES
-/// preconditioned by one V(2,2)-cycle, `mg-w` by one W(2,2)-cycle, `mg-cycles` the V-cycles
+/// preconditioned by one V(2,2)-cycle, `mg-w` by one W(1,1)-cycle, `mg-cycles` the V-cycles
 /// alone.
 ///
 /// The W-cycle is what keeps the iteration count level-independent on the all-Dirichlet
 /// Stokes problem, whose pinned pressure the V-cycle corrects ever worse (FGMRES to 1e-8,
 /// `examples/multigrid.rs`: V(2,2) 7, 8, 9, 10, 12 iterations at levels 3–7, W(2,2) 7, 7,
-/// 7, 8, 8 and 8 at level 8, for about the V-cycle's time per solve, since the coarse
-/// levels are cheap in 2D).
+/// 7, 8, 8 and 8 at level 8). One smoothing step either side is enough for it: W(1,1) 9,
+/// 9, 10, 10, 10, 10 at levels 3–8, at 0.6 of W(2,2)'s time per solve (level 7: 1.15 s
+/// against 2.14 s, level 8: 5.7 s against 7.4 s, one thread, `--gamma 2 --smooth 1|2`),
+/// and on the first cylinder-shear Newton step at level 5 17 FGMRES iterations per solve
+/// where V(2,2) takes 29 (`eulerfsi verify scaling --levels 3..6 --solver mg,mg-w`).
 pub const NAMES: [&str; 3] = ["mg", "mg-w", "mg-cycles"];
 
 /// The settings a multigrid solver name stands for ([`NAMES`]).
@@ -111,6 +114,8 @@ pub fn settings_by_name(name: &str) -> Option<MultigridSettings> {
         "mg" => Some(MultigridSettings::default()),
         "mg-w" => Some(MultigridSettings {
             gamma: 2,
+            pre_smoothing: 1,
+            post_smoothing: 1,
             ..MultigridSettings::default()
         }),
         "mg-cycles" => Some(MultigridSettings {
@@ -121,19 +126,20 @@ pub fn settings_by_name(name: &str) -> Option<MultigridSettings> {
     }
 }
 
-/// A sparse matrix by rows.
+/// A sparse matrix by rows, with values of type `T`: f64 for the transfer operators, f32
+/// for the level matrices the cycle streams (see [`LevelOperator::a`]).
 #[derive(Debug, Clone, Default)]
-struct Csr {
+struct Csr<T = f64> {
     n_cols: usize,
     ptr: Vec<usize>,
     /// Column indices as u32: the smoother and the residuals stream the rows of A once or
     /// more per sweep and are bound by memory traffic, which 4-byte indices cut by a quarter
     /// (12 instead of 16 bytes per entry); a level has far fewer than 2³² dofs.
     idx: Vec<u32>,
-    val: Vec<f64>,
+    val: Vec<T>,
 }
 
-impl Csr {
+impl<T: Copy + Into<f64>> Csr<T> {
     fn n_rows(&self) -> usize {
         self.ptr.len() - 1
     }
@@ -142,8 +148,42 @@ impl Csr {
         self.idx[r.clone()]
             .iter()
             .zip(&self.val[r])
-            .map(|(&j, &v)| (j as usize, v))
+            .map(|(&j, &v)| (j as usize, v.into()))
     }
+    /// bᵢ − (A x)ᵢ. With four partial sums: one running sum is a chain of dependent
+    /// additions, bound by the latency of each (the sweeps are made of such rows), where four
+    /// independent chains let the core overlap them and the gathers of x.
+    ///
+    /// The gathers of x skip the bounds checks, which were a fifth of the sweep's
+    /// instructions: every column index is below `n_cols` (`from_rows` and `to_csr` build
+    /// them from a matrix of that many columns) and x has `n_cols` entries (asserted).
+    fn residual_row(&self, i: usize, x: &[f64], b: f64) -> f64 {
+        assert!(
+            x.len() >= self.n_cols,
+            "x has {} of {} entries",
+            x.len(),
+            self.n_cols
+        );
+        let r = self.ptr[i]..self.ptr[i + 1];
+        let (idx, val) = (&self.idx[r.clone()], &self.val[r]);
+        // SAFETY: j < n_cols <= x.len() for every stored index j (see above)
+        let xj = |j: u32| unsafe { *x.get_unchecked(j as usize) };
+        let mut s = [0.0f64; 4];
+        let (ic, vc) = (idx.chunks_exact(4), val.chunks_exact(4));
+        let (ir, vr) = (ic.remainder(), vc.remainder());
+        for (j4, v4) in ic.zip(vc) {
+            for k in 0..4 {
+                s[k] += v4[k].into() * xj(j4[k]);
+            }
+        }
+        for (j, v) in ir.iter().zip(vr) {
+            s[0] += (*v).into() * xj(*j);
+        }
+        b - ((s[0] + s[1]) + (s[2] + s[3]))
+    }
+}
+
+impl Csr<f64> {
     fn from_rows(n_cols: usize, rows: Vec<Vec<(usize, f64)>>) -> Self {
         assert!(u32::try_from(n_cols).is_ok(), "{n_cols} columns");
         let mut m = Csr {
@@ -154,6 +194,8 @@ impl Csr {
         for mut r in rows {
             r.sort_by_key(|e| e.0);
             for (j, v) in r {
+                // `residual_row` relies on it
+                assert!(j < n_cols, "column {j} of {n_cols}");
                 m.idx.push(j as u32);
                 m.val.push(v);
             }
@@ -441,10 +483,29 @@ impl Hierarchy {
 
 /// One level's operator: the matrix by rows, its constrained rows, the Vanka inverses.
 struct LevelOperator {
-    a: Csr,
+    /// The level matrix in single precision, for the smoother's and the cycle's residuals
+    /// (as the local inverses, [`Levels::local_inverses`]: streaming the matrix rows is the
+    /// rest of a sweep's time, 8 instead of 12 bytes an entry). A cycle applied to a vector
+    /// from a zero start is then accurate to about 1e-7 relative, enough for a
+    /// preconditioner of FGMRES, whose products with A are in double precision; the
+    /// stand-alone cycles correct the double-precision defect (iterative refinement).
+    a: Csr<f32>,
     constrained: Vec<bool>,
-    /// Row-major inverses of the cells' local blocks, nloc² each (empty on the coarsest).
-    local_inv: Vec<f64>,
+    /// Column-major inverses of the cells' local blocks, nloc² each (empty on the coarsest),
+    /// in single precision (see [`Levels::local_inverses`]).
+    local_inv: Vec<f32>,
+}
+
+impl Csr<f64> {
+    /// The same matrix with its values rounded to single precision.
+    fn to_single(&self) -> Csr<f32> {
+        Csr {
+            n_cols: self.n_cols,
+            ptr: self.ptr.clone(),
+            idx: self.idx.clone(),
+            val: self.val.iter().map(|&v| v as f32).collect(),
+        }
+    }
 }
 
 /// CSC → CSR with values.
@@ -598,22 +659,26 @@ impl Levels {
         let nloc = lay.nloc();
         let omega = self.settings.damping;
         let mut r = vec![0.0; nloc];
+        let mut d = vec![0.0; nloc];
         let nc = lay.n_cells();
         for step in 0..nc {
             let c = if backward { nc - 1 - step } else { step };
             let idx = &lay.cell_dofs[c * nloc..(c + 1) * nloc];
             for (ra, &i) in r.iter_mut().zip(idx) {
-                let mut s = b[i];
-                for (j, v) in op.a.row(i) {
-                    s -= v * x[j];
-                }
-                *ra = s;
+                *ra = op.a.residual_row(i, x, b[i]);
             }
+            // d = A_c⁻¹ r as a sum of the inverse's columns (contiguous, column-major): the
+            // updates of d's entries are independent and vectorise, a row-times-vector
+            // product would be one chain of dependent additions per entry
             let inv = &op.local_inv[c * nloc * nloc..(c + 1) * nloc * nloc];
-            for (a, &i) in idx.iter().enumerate() {
-                let row = &inv[a * nloc..(a + 1) * nloc];
-                let d: f64 = row.iter().zip(&r).map(|(m, v)| m * v).sum();
-                x[i] += omega * d;
+            d.iter_mut().for_each(|v| *v = 0.0);
+            for (col, &rb) in inv.chunks_exact(nloc).zip(&r) {
+                for (dv, &m) in d.iter_mut().zip(col) {
+                    *dv += f64::from(m) * rb;
+                }
+            }
+            for (&i, dv) in idx.iter().zip(&d) {
+                x[i] += omega * dv;
             }
         }
     }
@@ -621,11 +686,7 @@ impl Levels {
     fn residual(&self, l: usize, x: &[f64], b: &[f64], r: &mut [f64]) {
         let a = &self.ops[l].a;
         for (i, ri) in r.iter_mut().enumerate() {
-            let mut s = b[i];
-            for (j, v) in a.row(i) {
-                s -= v * x[j];
-            }
-            *ri = s;
+            *ri = a.residual_row(i, x, b[i]);
         }
     }
 
@@ -685,9 +746,20 @@ impl Levels {
     }
 
     /// The inverses of the cells' local blocks of a level's matrix.
-    fn local_inverses(lay: &LevelLayout, a: &Csr) -> Result<Vec<f64>, LinearSolverError> {
+    ///
+    /// Stored in single precision: applying them is most of a sweep's time and is bound by
+    /// streaming them from memory (nloc² values a cell, each used once per sweep; the level
+    /// matrix rows are shared by neighbouring cells and mostly come from cache), so half
+    /// the bytes is nearly half the time. The smoother is then a perturbation of relative
+    /// size 6e-8 of the exact Vanka step, while every residual stays in double precision,
+    /// so the cycle, stand-alone or as FGMRES' preconditioner, still converges to the double
+    /// precision solution: the mixed-precision iterative refinement of Göddeke, Strzodka &
+    /// Turek 2007 ("Performance and accuracy of hardware-oriented native-, emulated- and
+    /// mixed-precision solvers in FEM simulations", Int. J. Parallel Emergent Distrib.
+    /// Syst. 22), the FEAST multigrid's.
+    fn local_inverses(lay: &LevelLayout, a: &Csr) -> Result<Vec<f32>, LinearSolverError> {
         let nloc = lay.nloc();
-        let mut out = vec![0.0; lay.n_cells() * nloc * nloc];
+        let mut out = vec![0.0f32; lay.n_cells() * nloc * nloc];
         let mut loc = vec![usize::MAX; a.n_rows()];
         for c in 0..lay.n_cells() {
             let idx = &lay.cell_dofs[c * nloc..(c + 1) * nloc];
@@ -711,11 +783,12 @@ impl Levels {
                     solver: NAME,
                     detail: format!("the Vanka block of cell {c} is singular"),
                 })?;
-            let dst = &mut out[c * nloc * nloc..(c + 1) * nloc * nloc];
-            for ra in 0..nloc {
-                for cb in 0..nloc {
-                    dst[ra * nloc + cb] = inv[(ra, cb)];
-                }
+            // column-major, as nalgebra stores it (the sweep adds up columns)
+            for (o, v) in out[c * nloc * nloc..(c + 1) * nloc * nloc]
+                .iter_mut()
+                .zip(inv.as_slice())
+            {
+                *o = *v as f32;
             }
         }
         Ok(out)
@@ -745,7 +818,13 @@ pub struct Multigrid {
     pub last_iterations: usize,
     /// Relative residual after each cycle of the last stand-alone solve.
     pub last_history: Vec<f64>,
+    /// [`LinearSolver::set_target_residual`].
+    target_residual: Option<f64>,
 }
+
+/// The smallest relative residual a solve is asked for, whatever the caller's target: about
+/// what double-precision products with the matrix can resolve.
+const MIN_REL_TOL: f64 = 1e-13;
 
 impl Multigrid {
     pub fn new(dofs: &DofMap, settings: MultigridSettings) -> Self {
@@ -762,6 +841,7 @@ impl Multigrid {
             timings: SolverTimings::default(),
             last_iterations: 0,
             last_history: Vec::new(),
+            target_residual: None,
         }
     }
 
@@ -803,13 +883,22 @@ impl LinearSolver for Multigrid {
                 ),
             });
         }
+        // each level's matrix in double precision for its Vanka inverses, then rounded
+        let level_operator = |l: usize, m: Csr, constrained: Vec<bool>| {
+            let local_inv = if l + 1 < nl {
+                Levels::local_inverses(&h.levels[l], &m)?
+            } else {
+                Vec::new()
+            };
+            Ok::<_, LinearSolverError>(LevelOperator {
+                a: m.to_single(),
+                constrained,
+                local_inv,
+            })
+        };
         let fine = to_csr(a);
         let constrained = constrained_rows(&fine);
-        let mut ops = vec![LevelOperator {
-            a: fine,
-            constrained,
-            local_inv: Vec::new(),
-        }];
+        let mut ops = vec![level_operator(0, fine, constrained)?];
         let mut coarse_csc: Option<CscMatrix> = None;
         for l in 0..nl - 1 {
             let src = &h.sources[l];
@@ -828,15 +917,8 @@ impl LinearSolver for Multigrid {
             if self.coarse_patterns.len() == l {
                 self.coarse_patterns.push(m.pattern.clone());
             }
-            ops.push(LevelOperator {
-                a: to_csr(&m),
-                constrained: cc,
-                local_inv: Vec::new(),
-            });
+            ops.push(level_operator(l + 1, to_csr(&m), cc)?);
             coarse_csc = Some(m);
-        }
-        for (l, op) in ops.iter_mut().enumerate().take(nl - 1) {
-            op.local_inv = Levels::local_inverses(&h.levels[l], &op.a)?;
         }
         self.coarse_lu.factor(coarse_csc.as_ref().unwrap_or(a))?;
         self.levels.ops = ops;
@@ -859,7 +941,11 @@ impl LinearSolver for Multigrid {
         let mut x = vec![0.0; b.len()];
         self.last_history.clear();
         let settings = self.levels.settings;
-        let tol = settings.rel_tol * bnorm;
+        // the caller's target where it is tighter, but no tighter than rounding allows
+        let tol = match self.target_residual {
+            Some(t) => (settings.rel_tol * bnorm).min(t).max(MIN_REL_TOL * bnorm),
+            None => settings.rel_tol * bnorm,
+        };
         let levels = &self.levels;
         let lu = &mut self.coarse_lu;
         let work = &mut self.work;
@@ -870,15 +956,27 @@ impl LinearSolver for Multigrid {
         } else {
             match settings.mode {
                 MgMode::Cycles => {
-                    let mut r = vec![0.0; b.len()];
+                    // x ← x + C(b − A x) with the defect in double precision and the
+                    // cycle C from a zero start: the same iterates as cycling on x itself
+                    // in exact arithmetic, and the single-precision level matrices then
+                    // limit the accuracy of each correction, not of x
+                    let mut r = b.clone();
+                    let mut e = vec![0.0; b.len()];
+                    let mut ax = vec![0.0; b.len()];
                     let mut k = 0;
                     loop {
                         if k == settings.max_iterations {
                             break Err(k);
                         }
-                        levels.cycle(lu, work, 0, &mut x, &b)?;
+                        e.iter_mut().for_each(|v| *v = 0.0);
+                        levels.cycle(lu, work, 0, &mut e, &r)?;
+                        x.iter_mut().zip(&e).for_each(|(x, e)| *x += e);
                         k += 1;
-                        levels.residual(0, &x, &b, &mut r);
+                        fine.mul_vec(&x, &mut ax);
+                        r.iter_mut()
+                            .zip(&b)
+                            .zip(&ax)
+                            .for_each(|((r, b), ax)| *r = b - ax);
                         let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
                         history.push(rn / bnorm);
                         if !rn.is_finite() {
@@ -941,6 +1039,10 @@ impl LinearSolver for Multigrid {
 
     fn iterations(&self) -> usize {
         self.last_iterations
+    }
+
+    fn set_target_residual(&mut self, target: Option<f64>) {
+        self.target_residual = target;
     }
 }
 
@@ -1056,8 +1158,8 @@ mod tests {
         (d / n).sqrt()
     }
 
-    /// The `mg-w` W-cycle keeps FGMRES' iteration count on the pinned Stokes Jacobian the
-    /// same from level to level (the V-cycle's grows by one or two per level there, see
+    /// The `mg-w` W(1,1)-cycle keeps FGMRES' iteration count on the pinned Stokes Jacobian
+    /// the same from level to level (the V-cycle's grows by one or two per level there, see
     /// [`NAMES`]), and reaches the LU solution.
     #[test]
     fn a_w_cycle_keeps_the_pinned_stokes_iterations_level_independent() {
@@ -1087,6 +1189,47 @@ mod tests {
             hi - lo <= 1 && *hi <= 15,
             "FGMRES iterations at levels 3–5: W-cycle {counts:?}, V-cycle {v_counts:?}"
         );
+    }
+
+    /// Newton asks an iterative solver for a residual below its own tolerance
+    /// (`LinearSolver::set_target_residual`), so a linear problem ends in one Newton step;
+    /// with the multigrid's relative tolerance alone (1e-10 of ‖R₀‖ ≫ 1) a second solve
+    /// and a second setup followed.
+    #[test]
+    fn newton_solves_stokes_in_one_multigrid_step() {
+        let mesh = QuadMesh::distorted_unit_square(4);
+        let g = |p: [f64; 2], _t: f64| [p[1] * (1.0 - p[1]) * p[0], 0.3 * p[0] * p[0]];
+        // a large right-hand side, so that the relative tolerance alone would not do
+        let f = |p: [f64; 2]| [1e3 * p[0].sin() * p[1], 1e3 * p[1].cos()];
+        let problem = SteadyFlow {
+            nu: 1.0,
+            convection: false,
+            viscous: ViscousForm::Gradient,
+            forcing: Some(&f),
+            boundary: dirichlet_everywhere(&mesh, &g),
+            time: 0.0,
+            quadrature: 3,
+            newton: NewtonSettings::default(),
+        };
+        let solve = |name: &str| {
+            let (disc, mut x) = problem.discretise(&mesh).unwrap();
+            let mut solver = crate::discretisation::linear_solver(name, disc.dofs()).unwrap();
+            let rep = problem.solve_on(&disc, &mut x, solver.as_mut()).unwrap();
+            (x, rep)
+        };
+        let (x_lu, _) = solve("faer");
+        for name in ["mg", "mg-w"] {
+            let (x, rep) = solve(name);
+            // rel_tol ‖R₀‖ of the multigrid alone would be above abs_tol = 1e-10
+            assert!(rep.residuals[0] > 10.0, "{name}: {rep:?}");
+            assert_eq!(
+                (rep.iterations, rep.factorisations),
+                (1, 1),
+                "{name}: {rep:?}"
+            );
+            let d = rel_diff(&x, &x_lu);
+            assert!(d < 1e-10, "{name}: |x − x_LU|/|x_LU| = {d:e}");
+        }
     }
 
     /// FGMRES with a V(2,2)-cycle reaches the LU solution, with few iterations, on the
