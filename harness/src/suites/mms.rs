@@ -275,7 +275,12 @@ pub fn time_level(
         asm.residual_and_jacobian(&kernel, &sol.x, &mut r, &mut jac);
         t.assemble.push(s.elapsed().as_secs_f64());
         let mut lu = make_solver(solver, &sol.disc.assembler.dofs)?;
-        let mut rhs = r.clone();
+        // the system J x = J x_h, whose solution is the discrete solution: a direct solver
+        // costs the same for any right-hand side, an iterative one is timed on the problem's
+        // own smooth data from a zero start, as the peer's fresh solve is (the residual at
+        // x_h would be rounding noise, a right-hand side no user solves for)
+        let mut rhs = vec![0.0; r.len()];
+        jac.mul_vec(&sol.x, &mut rhs);
         let s = Instant::now();
         lu.factor(&jac)?;
         lu.solve_in_place(&mut rhs)?;

@@ -36,7 +36,8 @@
 //! * Cycle: V or W; used stand-alone ([`MgMode::Cycles`]) or as the preconditioner of
 //!   restarted FGMRES ([`MgMode::Fgmres`], `linsolve::krylov`).
 //!
-//! The local inverses are dense (nalgebra); the local blocks are at most 48 × 48.
+//! The local inverses are dense (Gauss–Jordan, [`gauss_jordan_inverse`]); the local blocks are
+//! at most 48 × 48.
 
 use std::time::Instant;
 
@@ -95,24 +96,31 @@ impl Default for MultigridSettings {
 }
 
 /// The solver names of the multigrid (`crate::discretisation::linear_solver`): `mg` is FGMRES
-/// preconditioned by one V(2,2)-cycle, `mg-w` by one W(1,1)-cycle, `mg-cycles` the V-cycles
-/// alone.
+/// preconditioned by one V(2,2)-cycle, `mg-w` by one W(2,2)-cycle, `mg-w1` by one
+/// W(1,1)-cycle, `mg-cycles` the V-cycles alone.
 ///
 /// The W-cycle is what keeps the iteration count level-independent on the all-Dirichlet
 /// Stokes problem, whose pinned pressure the V-cycle corrects ever worse (FGMRES to 1e-8,
 /// `examples/multigrid.rs`: V(2,2) 7, 8, 9, 10, 12 iterations at levels 3–7, W(2,2) 7, 7,
-/// 7, 8, 8 and 8 at level 8). One smoothing step either side is enough for it: W(1,1) 9,
-/// 9, 10, 10, 10, 10 at levels 3–8, at 0.6 of W(2,2)'s time per solve (level 7: 1.15 s
-/// against 2.14 s, level 8: 5.7 s against 7.4 s, one thread, `--gamma 2 --smooth 1|2`),
-/// and on the first cylinder-shear Newton step at level 5 17 FGMRES iterations per solve
-/// where V(2,2) takes 29 (`eulerfsi verify scaling --levels 3..6 --solver mg,mg-w`).
-pub const NAMES: [&str; 3] = ["mg", "mg-w", "mg-cycles"];
+/// 7, 8, 8 and 8 at level 8). On the unit square one smoothing step either side is enough:
+/// W(1,1) 9, 9, 10, 10, 10, 10 at levels 3–8, at 0.6 of W(2,2)'s time per solve (level 7:
+/// 1.15 s against 2.14 s, level 8: 5.7 s against 7.4 s, one thread, `--gamma 2 --smooth
+/// 1|2`). Not around the DFG cylinder, whose cells are stretched: on the DFG 2D-1 Newton
+/// steps W(1,1) takes 27 and 43 FGMRES iterations per solve at levels 2 and 3 and does not
+/// reach the tolerance in 200 at level 4, where W(2,2) takes 13.6 and 12.1 (`eulerfsi verify
+/// dfg-2d1 --levels 2..4 --solver mg-w1|mg-w`). So `mg-w` is the two-step cycle and
+/// `mg-w1` the cheaper one for smooth problems on regular meshes.
+pub const NAMES: [&str; 4] = ["mg", "mg-w", "mg-w1", "mg-cycles"];
 
 /// The settings a multigrid solver name stands for ([`NAMES`]).
 pub fn settings_by_name(name: &str) -> Option<MultigridSettings> {
     match name {
         "mg" => Some(MultigridSettings::default()),
         "mg-w" => Some(MultigridSettings {
+            gamma: 2,
+            ..MultigridSettings::default()
+        }),
+        "mg-w1" => Some(MultigridSettings {
             gamma: 2,
             pre_smoothing: 1,
             post_smoothing: 1,
@@ -155,7 +163,7 @@ impl<T: Copy + Into<f64>> Csr<T> {
     /// independent chains let the core overlap them and the gathers of x.
     ///
     /// The gathers of x skip the bounds checks, which were a fifth of the sweep's
-    /// instructions: every column index is below `n_cols` (`from_rows` and `to_csr` build
+    /// instructions: every column index is below `n_cols` (`from_rows` and `to_csr_single` build
     /// them from a matrix of that many columns) and x has `n_cols` entries (asserted).
     fn residual_row(&self, i: usize, x: &[f64], b: f64) -> f64 {
         assert!(
@@ -496,20 +504,10 @@ struct LevelOperator {
     local_inv: Vec<f32>,
 }
 
-impl Csr<f64> {
-    /// The same matrix with its values rounded to single precision.
-    fn to_single(&self) -> Csr<f32> {
-        Csr {
-            n_cols: self.n_cols,
-            ptr: self.ptr.clone(),
-            idx: self.idx.clone(),
-            val: self.val.iter().map(|&v| v as f32).collect(),
-        }
-    }
-}
-
-/// CSC → CSR with values.
-fn to_csr(a: &CscMatrix) -> Csr {
+/// CSC → CSR with the values rounded to single precision: the level matrices the cycle
+/// streams ([`LevelOperator::a`]), built straight from the CSC so that no double-precision
+/// copy of the (largest, finest) matrix is made only to be rounded.
+fn to_csr_single(a: &CscMatrix) -> Csr<f32> {
     let n = a.n();
     let (cp, ri) = (a.pattern.col_ptr(), a.pattern.row_idx());
     let mut ptr = vec![0usize; n + 1];
@@ -522,12 +520,12 @@ fn to_csr(a: &CscMatrix) -> Csr {
     let mut next = ptr.clone();
     assert!(u32::try_from(n).is_ok(), "{n} columns");
     let mut idx = vec![0u32; ri.len()];
-    let mut val = vec![0.0; ri.len()];
+    let mut val = vec![0.0f32; ri.len()];
     for j in 0..n {
         for k in cp[j]..cp[j + 1] {
             let i = ri[k];
             idx[next[i]] = j as u32;
-            val[next[i]] = a.values[k];
+            val[next[i]] = a.values[k] as f32;
             next[i] += 1;
         }
     }
@@ -539,23 +537,27 @@ fn to_csr(a: &CscMatrix) -> Csr {
     }
 }
 
-/// Rows that are identity rows (constraints): diagonal 1, every other entry 0.
-fn constrained_rows(a: &Csr) -> Vec<bool> {
-    (0..a.n_rows())
-        .map(|i| {
-            let mut diag = false;
-            for (j, v) in a.row(i) {
-                if j == i {
-                    if v != 1.0 {
-                        return false;
-                    }
-                    diag = true;
-                } else if v != 0.0 {
-                    return false;
-                }
+/// Rows that are identity rows (constraints): diagonal 1, every other entry 0, read off the
+/// double-precision matrix.
+fn constrained_rows(a: &CscMatrix) -> Vec<bool> {
+    let n = a.n();
+    let (cp, ri) = (a.pattern.col_ptr(), a.pattern.row_idx());
+    let mut unit_diagonal = vec![false; n];
+    let mut off_diagonal = vec![false; n];
+    for j in 0..n {
+        for k in cp[j]..cp[j + 1] {
+            let (i, v) = (ri[k], a.values[k]);
+            if i == j {
+                unit_diagonal[i] = v == 1.0;
+            } else if v != 0.0 {
+                off_diagonal[i] = true;
             }
-            diag
-        })
+        }
+    }
+    unit_diagonal
+        .iter()
+        .zip(&off_diagonal)
+        .map(|(&d, &o)| d && !o)
         .collect()
 }
 
@@ -571,39 +573,14 @@ fn galerkin(
     cc: &[bool],
     pattern: Option<&Arc<SparsityPattern>>,
 ) -> CscMatrix {
+    let Some(pattern) = pattern else {
+        return galerkin_with_pattern(a, cf, p, pt, cc);
+    };
     let (nf, nc) = (a.n(), p.n_cols);
     let (acp, ari) = (a.pattern.col_ptr(), a.pattern.row_idx());
     let mut acc = vec![0.0; nf];
     let mut mark = vec![usize::MAX; nf];
     let mut touched = Vec::new();
-    let pattern = match pattern {
-        Some(p) => p.clone(),
-        None => {
-            let mut cmark = vec![usize::MAX; nc];
-            let mut columns = Vec::with_capacity(nc);
-            for j in 0..nc {
-                let mut rows = vec![j];
-                cmark[j] = j;
-                for (i_f, _) in pt.row(j) {
-                    for &r in &ari[acp[i_f]..acp[i_f + 1]] {
-                        if mark[r] != j {
-                            mark[r] = j;
-                            for (jc, _) in p.row(r) {
-                                if cmark[jc] != j {
-                                    cmark[jc] = j;
-                                    rows.push(jc);
-                                }
-                            }
-                        }
-                    }
-                }
-                rows.sort_unstable();
-                columns.push(rows);
-            }
-            mark.iter_mut().for_each(|m| *m = usize::MAX);
-            Arc::new(SparsityPattern::from_columns(nc, columns))
-        }
-    };
     let mut m = CscMatrix::zeros(pattern.clone());
     let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
     let mut slot = vec![0usize; nc];
@@ -642,6 +619,70 @@ fn galerkin(
         }
     }
     m
+}
+
+/// [`galerkin`] without a pattern: the structural product and its values in one pass (a
+/// symbolic pass and then the numeric one would stream A and P twice). Masked products are
+/// kept as explicit zeros, so the pattern does not depend on which dofs are constrained.
+fn galerkin_with_pattern(a: &CscMatrix, cf: &[bool], p: &Csr, pt: &Csr, cc: &[bool]) -> CscMatrix {
+    let (nf, nc) = (a.n(), p.n_cols);
+    let (acp, ari) = (a.pattern.col_ptr(), a.pattern.row_idx());
+    let mut acc = vec![0.0; nf];
+    let mut mark = vec![usize::MAX; nf];
+    let mut touched = Vec::new();
+    let mut cacc = vec![0.0; nc];
+    let mut cmark = vec![usize::MAX; nc];
+    let mut ctouched: Vec<usize> = Vec::new();
+    let mut col_ptr = Vec::with_capacity(nc + 1);
+    col_ptr.push(0);
+    let (mut row_idx, mut values) = (Vec::new(), Vec::new());
+    for j in 0..nc {
+        // column j of A P (fine rows), zero where masked
+        for (i_f, w) in pt.row(j) {
+            let w = if cf[i_f] || cc[j] { 0.0 } else { w };
+            for k in acp[i_f]..acp[i_f + 1] {
+                let r = ari[k];
+                if mark[r] != j {
+                    mark[r] = j;
+                    acc[r] = 0.0;
+                    touched.push(r);
+                }
+                if !cf[r] {
+                    acc[r] += w * a.values[k];
+                }
+            }
+        }
+        // column j of Pᵀ (A P), with the diagonal always in the pattern
+        cmark[j] = j;
+        cacc[j] = 0.0;
+        ctouched.push(j);
+        for r in touched.drain(..) {
+            let v = acc[r];
+            for (jc, w2) in p.row(r) {
+                if cmark[jc] != j {
+                    cmark[jc] = j;
+                    cacc[jc] = 0.0;
+                    ctouched.push(jc);
+                }
+                if !cc[jc] {
+                    cacc[jc] += w2 * v;
+                }
+            }
+        }
+        if cc[j] {
+            cacc[j] = 1.0;
+        }
+        ctouched.sort_unstable();
+        for jc in ctouched.drain(..) {
+            row_idx.push(jc);
+            values.push(cacc[jc]);
+        }
+        col_ptr.push(row_idx.len());
+    }
+    CscMatrix {
+        pattern: Arc::new(SparsityPattern::from_raw(nc, col_ptr, row_idx)),
+        values,
+    }
 }
 
 /// The levels' operators and what a cycle needs of them.
@@ -757,42 +798,100 @@ impl Levels {
     /// Turek 2007 ("Performance and accuracy of hardware-oriented native-, emulated- and
     /// mixed-precision solvers in FEM simulations", Int. J. Parallel Emergent Distrib.
     /// Syst. 22), the FEAST multigrid's.
-    fn local_inverses(lay: &LevelLayout, a: &Csr) -> Result<Vec<f32>, LinearSolverError> {
+    fn local_inverses(lay: &LevelLayout, a: &Csr<f32>) -> Result<Vec<f32>, LinearSolverError> {
         let nloc = lay.nloc();
         let mut out = vec![0.0f32; lay.n_cells() * nloc * nloc];
         let mut loc = vec![usize::MAX; a.n_rows()];
+        // the block, column-major (the sweep's layout)
+        let mut block = vec![0.0f64; nloc * nloc];
+        let mut augmented = Vec::new();
         for c in 0..lay.n_cells() {
             let idx = &lay.cell_dofs[c * nloc..(c + 1) * nloc];
             for (k, &i) in idx.iter().enumerate() {
                 loc[i] = k;
             }
-            let mut block = nalgebra::DMatrix::<f64>::zeros(nloc, nloc);
+            block.iter_mut().for_each(|v| *v = 0.0);
             for (ra, &i) in idx.iter().enumerate() {
                 for (j, v) in a.row(i) {
                     if loc[j] != usize::MAX {
-                        block[(ra, loc[j])] = v;
+                        block[loc[j] * nloc + ra] = v;
                     }
                 }
             }
             for &i in idx {
                 loc[i] = usize::MAX;
             }
-            let inv = block
-                .try_inverse()
-                .ok_or_else(|| LinearSolverError::Singular {
+            if !gauss_jordan_inverse(&mut block, nloc, &mut augmented) {
+                return Err(LinearSolverError::Singular {
                     solver: NAME,
                     detail: format!("the Vanka block of cell {c} is singular"),
-                })?;
-            // column-major, as nalgebra stores it (the sweep adds up columns)
-            for (o, v) in out[c * nloc * nloc..(c + 1) * nloc * nloc]
+                });
+            }
+            for (o, &v) in out[c * nloc * nloc..(c + 1) * nloc * nloc]
                 .iter_mut()
-                .zip(inv.as_slice())
+                .zip(&block)
             {
-                *o = *v as f32;
+                *o = v as f32;
             }
         }
         Ok(out)
     }
+}
+
+/// Overwrites the column-major n × n matrix `a` with its inverse by Gauss–Jordan elimination
+/// with partial pivoting on [A | I] (Golub & Van Loan, "Matrix Computations", §3.4);
+/// `false` if a pivot column is zero (A singular).
+///
+/// Hand-written because this is the multigrid setup's inner loop, one small inverse per cell
+/// and level: for a 21 × 21 Stokes block nalgebra's `try_inverse` took 8.9 µs and faer's
+/// `partial_piv_lu().inverse()` 42 µs (allocation and dispatch sized for large matrices),
+/// this one, whose every update is a contiguous column axpy into a reused buffer, 4.2 µs
+/// (one thread, this project's 2-core AMD EPYC machine).
+fn gauss_jordan_inverse(a: &mut [f64], n: usize, work: &mut Vec<f64>) -> bool {
+    debug_assert_eq!(a.len(), n * n);
+    work.clear();
+    work.extend_from_slice(a);
+    work.resize(2 * n * n, 0.0);
+    for k in 0..n {
+        work[n * n + k * n + k] = 1.0;
+    }
+    for k in 0..n {
+        // the pivot: the largest entry of column k at or below the diagonal
+        let col = &work[k * n..(k + 1) * n];
+        let (p, &pv) = col[k..]
+            .iter()
+            .enumerate()
+            .max_by(|x, y| x.1.abs().total_cmp(&y.1.abs()))
+            .expect("n > 0");
+        let p = p + k;
+        if pv == 0.0 || !pv.is_finite() {
+            return false;
+        }
+        if p != k {
+            for j in 0..2 * n {
+                work.swap(j * n + k, j * n + p);
+            }
+        }
+        let inv_pivot = 1.0 / work[k * n + k];
+        for j in 0..2 * n {
+            work[j * n + k] *= inv_pivot;
+        }
+        // column k is now the pivot column scaled so that its row k is 1; each other column
+        // j loses f_j = A[k, j] times it (which clears its row k), then gets row k back as f_j
+        let (before, rest) = work.split_at_mut(k * n);
+        let (pivot_col, after) = rest.split_at_mut(n);
+        for cj in before.chunks_exact_mut(n).chain(after.chunks_exact_mut(n)) {
+            let f = cj[k];
+            if f != 0.0 {
+                for (x, &m) in cj.iter_mut().zip(pivot_col.iter()) {
+                    *x -= f * m;
+                }
+                cj[k] = f;
+            }
+        }
+    }
+    a.copy_from_slice(&work[n * n..]);
+    true
 }
 
 /// The buffers of one level of a cycle: its residual, the restricted residual and the
@@ -883,22 +982,24 @@ impl LinearSolver for Multigrid {
                 ),
             });
         }
-        // each level's matrix in double precision for its Vanka inverses, then rounded
-        let level_operator = |l: usize, m: Csr, constrained: Vec<bool>| {
+        // each level's matrix rounded to single precision, and the Vanka inverses of its
+        // blocks as rounded: each local solve is then exact for the operator whose residuals
+        // the sweep computes
+        let level_operator = |l: usize, m: &CscMatrix, constrained: Vec<bool>| {
+            let a = to_csr_single(m);
             let local_inv = if l + 1 < nl {
-                Levels::local_inverses(&h.levels[l], &m)?
+                Levels::local_inverses(&h.levels[l], &a)?
             } else {
                 Vec::new()
             };
             Ok::<_, LinearSolverError>(LevelOperator {
-                a: m.to_single(),
+                a,
                 constrained,
                 local_inv,
             })
         };
-        let fine = to_csr(a);
-        let constrained = constrained_rows(&fine);
-        let mut ops = vec![level_operator(0, fine, constrained)?];
+        let constrained = constrained_rows(a);
+        let mut ops = vec![level_operator(0, a, constrained)?];
         let mut coarse_csc: Option<CscMatrix> = None;
         for l in 0..nl - 1 {
             let src = &h.sources[l];
@@ -917,7 +1018,7 @@ impl LinearSolver for Multigrid {
             if self.coarse_patterns.len() == l {
                 self.coarse_patterns.push(m.pattern.clone());
             }
-            ops.push(level_operator(l + 1, to_csr(&m), cc)?);
+            ops.push(level_operator(l + 1, &m, cc)?);
             coarse_csc = Some(m);
         }
         self.coarse_lu.factor(coarse_csc.as_ref().unwrap_or(a))?;
@@ -1104,6 +1205,35 @@ mod tests {
     /// The steady flow Jacobian (Stokes, or Navier–Stokes ν = 0.02 at a swirling state) on
     /// the distorted unit square, Dirichlet everywhere (pinned pressure) or with a
     /// do-nothing right side; the right-hand side −R.
+    #[test]
+    fn gauss_jordan_gives_the_inverse_and_detects_a_singular_block() {
+        // a nonsymmetric 7 × 7 block with a zero leading entry (so the first step pivots)
+        let n = 7;
+        let a: Vec<f64> = (0..n * n)
+            .map(|k| {
+                let (i, j) = (k % n, k / n);
+                if i == 0 && j == 0 {
+                    0.0
+                } else {
+                    ((i * 5 + j * 3) % 7) as f64 - 2.5 + if i == j { 4.0 } else { 0.0 }
+                }
+            })
+            .collect();
+        let mut inv = a.clone();
+        let mut work = Vec::new();
+        assert!(gauss_jordan_inverse(&mut inv, n, &mut work));
+        let (am, im) = (
+            nalgebra::DMatrix::from_column_slice(n, n, &a),
+            nalgebra::DMatrix::from_column_slice(n, n, &inv),
+        );
+        let defect = (&am * &im - nalgebra::DMatrix::<f64>::identity(n, n)).amax();
+        assert!(defect < 1e-13, "A A⁻¹ − I = {defect:e}");
+        // two equal columns
+        let mut singular = a.clone();
+        singular.copy_within(0..n, n);
+        assert!(!gauss_jordan_inverse(&mut singular, n, &mut work));
+    }
+
     fn system(level: usize, ns: bool, outflow: bool) -> (DofMap, CscMatrix, Vec<f64>) {
         let mesh = QuadMesh::distorted_unit_square(level);
         let g = |p: [f64; 2], _t: f64| [p[1] * (1.0 - p[1]) * p[0], 0.3 * p[0] * p[0]];
@@ -1158,11 +1288,17 @@ mod tests {
         (d / n).sqrt()
     }
 
-    /// The `mg-w` W(1,1)-cycle keeps FGMRES' iteration count on the pinned Stokes Jacobian
-    /// the same from level to level (the V-cycle's grows by one or two per level there, see
-    /// [`NAMES`]), and reaches the LU solution.
+    /// The W-cycles (`mg-w` W(2,2), `mg-w1` W(1,1)) keep FGMRES' iteration count on the
+    /// pinned Stokes Jacobian the same from level to level (the V-cycle's grows by one or two
+    /// per level there, see [`NAMES`]), and reach the LU solution.
     #[test]
     fn a_w_cycle_keeps_the_pinned_stokes_iterations_level_independent() {
+        for name in ["mg-w", "mg-w1"] {
+            w_cycle_iterations_are_level_independent(name);
+        }
+    }
+
+    fn w_cycle_iterations_are_level_independent(name: &str) {
         let (mut counts, mut v_counts) = (Vec::new(), Vec::new());
         for level in 3..=5 {
             let (dofs, jac, b) = system(level, false, false);
@@ -1170,7 +1306,7 @@ mod tests {
             lu.factor(&jac).unwrap();
             let mut direct = b.clone();
             lu.solve_in_place(&mut direct).unwrap();
-            let mut mg = crate::discretisation::linear_solver("mg-w", &dofs).unwrap();
+            let mut mg = crate::discretisation::linear_solver(name, &dofs).unwrap();
             mg.factor(&jac).unwrap();
             let mut x = b.clone();
             mg.solve_in_place(&mut x).unwrap();
@@ -1187,7 +1323,7 @@ mod tests {
         let (lo, hi) = (counts.iter().min().unwrap(), counts.iter().max().unwrap());
         assert!(
             hi - lo <= 1 && *hi <= 15,
-            "FGMRES iterations at levels 3–5: W-cycle {counts:?}, V-cycle {v_counts:?}"
+            "FGMRES iterations at levels 3–5: {name} {counts:?}, V-cycle {v_counts:?}"
         );
     }
 
@@ -1218,7 +1354,7 @@ mod tests {
             (x, rep)
         };
         let (x_lu, _) = solve("faer");
-        for name in ["mg", "mg-w"] {
+        for name in ["mg", "mg-w", "mg-w1"] {
             let (x, rep) = solve(name);
             // rel_tol ‖R₀‖ of the multigrid alone would be above abs_tol = 1e-10
             assert!(rep.residuals[0] > 10.0, "{name}: {rep:?}");
