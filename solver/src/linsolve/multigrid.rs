@@ -107,9 +107,16 @@ impl Default for MultigridSettings {
 /// 1.15 s against 2.14 s, level 8: 5.7 s against 7.4 s, one thread, `--gamma 2 --smooth
 /// 1|2`). Not around the DFG cylinder, whose cells are stretched: on the DFG 2D-1 Newton
 /// steps W(1,1) takes 27 and 43 FGMRES iterations per solve at levels 2 and 3 and does not
-/// reach the tolerance in 200 at level 4, where W(2,2) takes 13.6 and 12.1 (`eulerfsi verify
+/// reach the tolerance in 200 at level 4, where W(2,2) takes 13.6, 12.1 and 11.7 (`eulerfsi verify
 /// dfg-2d1 --levels 2..4 --solver mg-w1|mg-w`). So `mg-w` is the two-step cycle and
-/// `mg-w1` the cheaper one for smooth problems on regular meshes.
+/// `mg-w1` the cheaper one for smooth problems on regular meshes. Neither W-cycle is for
+/// convection-dominated flow: on the Navier–Stokes MMS at ν = 0.01 both stop converging
+/// (no 1e-10 in 200 iterations, at the first ν = 0.01 Newton steps), W(2,2) from level 5,
+/// W(1,1) from level 6 (W(2,2) with double-precision levels too), where the V(2,2) `mg`
+/// takes 13–14 per Newton step up to level 6 (`eulerfsi scaling-cell --problem mms-ns
+/// --solver … --level L`), likely because a W-cycle applies the corrections of the coarse
+/// levels, whose Galerkin convection is the least resolved, more often (2^l times on level
+/// l; not measured further).
 pub const NAMES: [&str; 4] = ["mg", "mg-w", "mg-w1", "mg-cycles"];
 
 /// The settings a multigrid solver name stands for ([`NAMES`]).
