@@ -569,9 +569,13 @@ fn constrained_rows(a: &CscMatrix) -> Vec<bool> {
 }
 
 /// Pᵀ A P with the prolongation truncated at constrained fine rows and coarse columns;
-/// identity rows and columns for the constrained coarse dofs. The structural pattern (all
-/// products, masked ones as explicit zeros) is `pattern` when given, so that it stays the
-/// same `Arc` across factorisations and the coarse LU keeps its symbolic analysis.
+/// identity rows and columns for the constrained coarse dofs.
+///
+/// The structural product and its values come in one pass (a symbolic pass and then a
+/// numeric one would stream A and P twice). Masked products are kept as explicit zeros, so
+/// the pattern does not depend on which dofs are constrained: it is `pattern`'s `Arc` when
+/// one is given and equal, so that it stays the same across factorisations and the coarse
+/// LU keeps its symbolic analysis.
 fn galerkin(
     a: &CscMatrix,
     cf: &[bool],
@@ -580,58 +584,6 @@ fn galerkin(
     cc: &[bool],
     pattern: Option<&Arc<SparsityPattern>>,
 ) -> CscMatrix {
-    let Some(pattern) = pattern else {
-        return galerkin_with_pattern(a, cf, p, pt, cc);
-    };
-    let (nf, nc) = (a.n(), p.n_cols);
-    let (acp, ari) = (a.pattern.col_ptr(), a.pattern.row_idx());
-    let mut acc = vec![0.0; nf];
-    let mut mark = vec![usize::MAX; nf];
-    let mut touched = Vec::new();
-    let mut m = CscMatrix::zeros(pattern.clone());
-    let (cp, ri) = (pattern.col_ptr(), pattern.row_idx());
-    let mut slot = vec![0usize; nc];
-    for j in 0..nc {
-        for k in cp[j]..cp[j + 1] {
-            slot[ri[k]] = k;
-        }
-        if cc[j] {
-            m.values[slot[j]] = 1.0;
-            continue;
-        }
-        for (i_f, w) in pt.row(j) {
-            if cf[i_f] {
-                continue;
-            }
-            for k in acp[i_f]..acp[i_f + 1] {
-                let r = ari[k];
-                if cf[r] {
-                    continue;
-                }
-                if mark[r] != j {
-                    mark[r] = j;
-                    acc[r] = 0.0;
-                    touched.push(r);
-                }
-                acc[r] += w * a.values[k];
-            }
-        }
-        for r in touched.drain(..) {
-            let v = acc[r];
-            for (jc, w2) in p.row(r) {
-                if !cc[jc] {
-                    m.values[slot[jc]] += w2 * v;
-                }
-            }
-        }
-    }
-    m
-}
-
-/// [`galerkin`] without a pattern: the structural product and its values in one pass (a
-/// symbolic pass and then the numeric one would stream A and P twice). Masked products are
-/// kept as explicit zeros, so the pattern does not depend on which dofs are constrained.
-fn galerkin_with_pattern(a: &CscMatrix, cf: &[bool], p: &Csr, pt: &Csr, cc: &[bool]) -> CscMatrix {
     let (nf, nc) = (a.n(), p.n_cols);
     let (acp, ari) = (a.pattern.col_ptr(), a.pattern.row_idx());
     let mut acc = vec![0.0; nf];
@@ -686,10 +638,13 @@ fn galerkin_with_pattern(a: &CscMatrix, cf: &[bool], p: &Csr, pt: &Csr, cc: &[bo
         }
         col_ptr.push(row_idx.len());
     }
-    CscMatrix {
-        pattern: Arc::new(SparsityPattern::from_raw(nc, col_ptr, row_idx)),
-        values,
-    }
+    let pattern = match pattern {
+        Some(p) if p.col_ptr() == col_ptr.as_slice() && p.row_idx() == row_idx.as_slice() => {
+            p.clone()
+        }
+        _ => Arc::new(SparsityPattern::from_raw(nc, col_ptr, row_idx)),
+    };
+    CscMatrix { pattern, values }
 }
 
 /// The levels' operators and what a cycle needs of them.
@@ -1024,6 +979,8 @@ impl LinearSolver for Multigrid {
             );
             if self.coarse_patterns.len() == l {
                 self.coarse_patterns.push(m.pattern.clone());
+            } else {
+                self.coarse_patterns[l] = m.pattern.clone();
             }
             ops.push(level_operator(l + 1, &m, cc)?);
             coarse_csc = Some(m);
@@ -1209,9 +1166,6 @@ mod tests {
         }
     }
 
-    /// The steady flow Jacobian (Stokes, or Navier–Stokes ν = 0.02 at a swirling state) on
-    /// the distorted unit square, Dirichlet everywhere (pinned pressure) or with a
-    /// do-nothing right side; the right-hand side −R.
     #[test]
     fn gauss_jordan_gives_the_inverse_and_detects_a_singular_block() {
         // a nonsymmetric 7 × 7 block with a zero leading entry (so the first step pivots)
@@ -1241,6 +1195,9 @@ mod tests {
         assert!(!gauss_jordan_inverse(&mut singular, n, &mut work));
     }
 
+    /// The steady flow Jacobian (Stokes, or Navier–Stokes ν = 0.02 at a swirling state) on
+    /// the distorted unit square, Dirichlet everywhere (pinned pressure) or with a
+    /// do-nothing right side; the right-hand side −R.
     fn system(level: usize, ns: bool, outflow: bool) -> (DofMap, CscMatrix, Vec<f64>) {
         let mesh = QuadMesh::distorted_unit_square(level);
         let g = |p: [f64; 2], _t: f64| [p[1] * (1.0 - p[1]) * p[0], 0.3 * p[0] * p[0]];
