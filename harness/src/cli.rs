@@ -106,6 +106,10 @@ pub struct VerifyArgs {
     /// `eulerfsi::fem::coarse_meshes::DfgChannelMesh`).
     #[arg(long)]
     pub dfg_mesh: Option<eulerfsi::fem::coarse_meshes::DfgChannelMesh>,
+    /// dfg-2d1: Newton on each level from zero (but for the Dirichlet data) instead of from
+    /// the prolongated solution of the next coarser level (nested iteration, the default).
+    #[arg(long)]
+    pub no_nested: bool,
 }
 
 impl VerifyArgs {
@@ -125,6 +129,7 @@ impl VerifyArgs {
             krylov: self.krylov,
             elastic: self.elastic()?,
             dfg_mesh: self.dfg_mesh.clone(),
+            nested: !self.no_nested,
             profile: None,
         })
     }

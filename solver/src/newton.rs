@@ -35,6 +35,14 @@
 //! so the Newton-driven step control (`step_control`) still reads quadratic convergence,
 //! where chord steps inflate the count.
 //!
+//! With an iterative linear solver (the multigrid, [`LinearSolver::is_iterative`]) the same
+//! inexact Newton method applies to its own solves: a fresh step's setup is solved only to
+//! ηₖ ‖R‖ by [`NewtonSettings::forcing`] (a linear system, [`NonlinearSystem::is_linear`], to
+//! below Newton's tolerance at once), and a Krylov step's preconditioner is one cycle of the
+//! kept setup ([`LinearSolver::precondition`]), not a whole solve. Measured on DFG 2D-1,
+//! level 4, W(2,2), one thread, exact Newton from zero: 55 FGMRES iterations over 5 steps
+//! (11 each, every solve to 1e-10) and 43–51 s, against 12 over the same 5 steps and 15–18 s.
+//!
 //! With [`KrylovSettings::chord`] the two are combined: chord steps first, while they
 //! contract; after one that does not, FGMRES on the same factorisation, whose own refresh
 //! rule decides when it is renewed. (Renewing it at once whenever chord steps stall, as an
@@ -66,6 +74,12 @@ pub trait NonlinearSystem {
     /// Residual and Jacobian at x; the matrix keeps its pattern between calls.
     fn residual_and_jacobian(&mut self, x: &[f64], r: &mut [f64], jac: &mut CscMatrix);
     fn new_matrix(&self) -> CscMatrix;
+    /// Whether R is affine in x (Stokes): Newton's first step is then exact up to the linear
+    /// solve, and an iterative solver is asked for Newton's tolerance at once rather than
+    /// for a forcing term, which would only spread the one solve over several steps.
+    fn is_linear(&self) -> bool {
+        false
+    }
     /// Sets the components of the constrained unknowns (unit rows, zero residual) to zero.
     /// A Newton step never moves them; a solve with a factorisation whose constrained rows
     /// were other ones (inflow nodes that changed since) would, so the step is projected.
@@ -150,6 +164,12 @@ pub enum Forcing {
     /// Newton's stopping test needs (no oversolving), so ‖R‖ reaches τ in about the exact
     /// method's number of iterations.
     EisenstatWalker,
+    /// [`Forcing::EisenstatWalker`] with the first step's η₀ given instead of η_max: for a
+    /// start known to be close, such as a nested iteration's prolongated solution, already
+    /// where Newton converges quadratically. There η_max spends a Newton step, and a
+    /// multigrid setup, on a small decrease (DFG 2D-1, level 4: ‖R‖ from 1.3e-5 to 3.4e-7,
+    /// where the exact step reaches 2.7e-11).
+    EisenstatWalkerFrom(f64),
     /// A fixed relative tolerance.
     Fixed(f64),
 }
@@ -166,9 +186,12 @@ impl Forcing {
     pub fn eta(self, res: f64, previous: Option<(f64, f64)>, tol: f64) -> f64 {
         match self {
             Forcing::Fixed(eta) => eta,
-            Forcing::EisenstatWalker => {
+            Forcing::EisenstatWalker | Forcing::EisenstatWalkerFrom(_) => {
                 let eta_b = match previous {
-                    None => Self::ETA_MAX,
+                    None => match self {
+                        Forcing::EisenstatWalkerFrom(eta_0) => eta_0,
+                        _ => Self::ETA_MAX,
+                    },
                     Some((prev_res, prev_eta)) => {
                         let a = Self::GAMMA * (res / prev_res).powi(2);
                         let safeguard = Self::GAMMA * prev_eta * prev_eta;
@@ -257,6 +280,21 @@ impl JacobianCache {
         v.iter_mut().zip(&s.solution).for_each(|(x, d)| *x *= d);
         Ok(())
     }
+    /// [`LinearSolver::precondition`] with the kept factorisation, under the scalings:
+    /// v ← D_c⁻¹ M⁻¹ D_r⁻¹ v.
+    fn precondition_kept(
+        &self,
+        solver: &mut dyn LinearSolver,
+        v: &mut [f64],
+    ) -> Result<(), LinearSolverError> {
+        let Some(s) = &self.scaling else {
+            return solver.precondition(v);
+        };
+        v.iter_mut().zip(&s.rhs).for_each(|(x, d)| *x *= d);
+        solver.precondition(v)?;
+        v.iter_mut().zip(&s.solution).for_each(|(x, d)| *x *= d);
+        Ok(())
+    }
     pub fn is_valid(&self) -> bool {
         self.valid
     }
@@ -281,6 +319,13 @@ pub struct NewtonSettings {
     pub verbose: bool,
     /// Exact Newton or reuse of the factorisation while the residual contracts.
     pub jacobian: JacobianUpdate,
+    /// The relative tolerance ηₖ of an iterative linear solver's own solves
+    /// ([`LinearSolver::is_iterative`], the multigrid) on a nonlinear system: an inexact
+    /// Newton method, as on the Krylov path. Exact Newton asks each multigrid solve for a
+    /// residual below Newton's tolerance, ten orders of magnitude below ‖R₀‖, of which the
+    /// early steps can use one or two (DFG 2D-1, level 4: 11 FGMRES iterations in each of 5
+    /// steps). Direct solvers solve exactly whatever this says.
+    pub forcing: Forcing,
 }
 
 impl Default for NewtonSettings {
@@ -292,6 +337,7 @@ impl Default for NewtonSettings {
             max_halvings: 10,
             verbose: false,
             jacobian: JacobianUpdate::EveryStep,
+            forcing: Forcing::EisenstatWalker,
         }
     }
 }
@@ -450,6 +496,8 @@ pub fn solve_with_cache(
             // chord steps stopped contracting and there is no Krylov fallback
             StepKind::Fresh
         };
+        // the forcing term of this iterate, before a fresh factorisation resets `previous`
+        let eta_fresh = settings.forcing.eta(res, previous, tol);
         let mut delta = vec![0.0; n];
         // whether the factorisation should be renewed before the next step
         let mut refresh = false;
@@ -464,7 +512,7 @@ pub fn solve_with_cache(
             let out = fgmres(
                 &|v, y| jac.mul_vec(v, y),
                 &mut |v| {
-                    cache.solve_kept(solver, v)?;
+                    cache.precondition_kept(solver, v)?;
                     system.project_constrained(v);
                     Ok(())
                 },
@@ -518,7 +566,16 @@ pub fn solve_with_cache(
             // iterative M is asked for a linear residual below Newton's tolerance, so that
             // an exact step can end the iteration (a linear problem in one step)
             let t = Instant::now();
-            solver.set_target_residual(Some(LINEAR_TARGET * tol));
+            // an iterative solver of a nonlinear system solves J δ = −R to the forcing
+            // term's ηₖ ‖R‖ (inexact Newton); otherwise to below Newton's tolerance
+            let inexact = kind == StepKind::Fresh && solver.is_iterative() && !system.is_linear();
+            let eta = eta_fresh;
+            let target = if inexact {
+                (eta * res).max(LINEAR_TARGET * tol)
+            } else {
+                LINEAR_TARGET * tol
+            };
+            solver.set_target_residual(Some(target));
             delta.iter_mut().zip(&r).for_each(|(d, v)| *d = -v);
             cache.solve_kept(solver, &mut delta).map_err(linear(k))?;
             system.project_constrained(&mut delta);
@@ -526,6 +583,23 @@ pub fn solve_with_cache(
             // an iterative solver's own iterations (multigrid), beside FGMRES' on a kept LU
             report.linear_iterations += solver.iterations();
             cache.linear_iterations += solver.iterations();
+            if inexact {
+                // the relative residual reached, ‖J δ + R‖/‖R‖, for the next forcing term
+                // (one product with J, against the tens a multigrid solve makes)
+                let mut jd = vec![0.0; n];
+                jac.mul_vec(&delta, &mut jd);
+                system.project_constrained(&mut jd);
+                let reached =
+                    norm(&jd.iter().zip(&r).map(|(a, b)| a + b).collect::<Vec<f64>>()) / res;
+                previous = Some((res, reached));
+                if settings.verbose {
+                    eprintln!(
+                        "  newton   : {} {} iterations, |Jδ + R|/|R| = {reached:.1e} (η = {eta:.1e})",
+                        solver.name(),
+                        solver.iterations()
+                    );
+                }
+            }
         }
 
         let t = Instant::now();

@@ -351,12 +351,18 @@ fn column(s: &eulerfsi_harness::scene::run::RunSummary, c: &str) -> f64 {
 }
 
 /// The scene's force and pressure diagnostics are the DFG suite's: same mesh, same
-/// volume formulation, same probes.
+/// volume formulation, same probes. The suite's Newton starts as the scene's does, from zero
+/// (not from the coarser level's solution), so that both take the same iterates: C_L, small
+/// against C_D, moves by more than 1e-8 relative within Newton's tolerance.
 #[test]
 fn the_dfg_2d1_scene_gives_the_suites_values() {
     let scene = resolve("dfg-2d1", &["level=1".into()]).unwrap();
     let s = run_quiet(&scene, "dfg");
-    let v = eulerfsi_harness::suites::dfg::solve_level(1, &Default::default()).unwrap();
+    let cfg = eulerfsi_harness::suites::dfg::Dfg1Config {
+        nested: false,
+        ..Default::default()
+    };
+    let v = eulerfsi_harness::suites::dfg::solve_level(1, &cfg).unwrap();
     for (c, reference) in [("cd", v.cd), ("cl", v.cl), ("dp", v.dp)] {
         let ours = column(&s, c);
         assert!(

@@ -602,6 +602,7 @@ fn newton_settings(scene: &Scene, opts: &RunOptions) -> NewtonSettings {
         } else {
             JacobianUpdate::EveryStep
         },
+        ..NewtonSettings::default()
     }
 }
 

@@ -21,7 +21,7 @@ use eulerfsi::flow::boundary::VelocityBc;
 use eulerfsi::flow::forces::force_coefficients;
 use eulerfsi::flow::navier_stokes::ViscousForm;
 use eulerfsi::flow::steady::SteadyFlow;
-use eulerfsi::newton::{JacobianUpdate, NewtonSettings};
+use eulerfsi::newton::{Forcing, JacobianUpdate, NewtonSettings};
 use serde::Serialize;
 use serde_json::{json, Map};
 
@@ -64,6 +64,9 @@ pub struct DfgValues {
     /// Krylov iterations in all (`JacobianUpdate::Krylov`).
     pub linear_iterations: usize,
     pub wall_s: f64,
+    /// Of `wall_s`, the nested iteration's Newton solves on the coarser meshes.
+    pub coarse_levels_s: f64,
+    /// Of the finest mesh's Newton solve.
     pub assemble_s: f64,
     pub factor_s: f64,
     pub solve_s: f64,
@@ -159,6 +162,9 @@ pub struct Dfg1Config {
     pub verbose: bool,
     /// The coarse mesh (SPEC §5; `--dfg-mesh`).
     pub mesh: DfgChannelMesh,
+    /// Nested iteration: Newton on level ℓ starts from the prolongated solution of level
+    /// ℓ − 1, itself computed so from level 0 (false: from zero but for the Dirichlet data).
+    pub nested: bool,
 }
 
 impl Default for Dfg1Config {
@@ -171,7 +177,45 @@ impl Default for Dfg1Config {
             quadrature: eulerfsi::flow::navier_stokes::GAUSS_POINTS,
             verbose: false,
             mesh: DfgChannelMesh::default(),
+            nested: true,
         }
+    }
+}
+
+impl Dfg1Config {
+    /// Newton's Jacobian update for `solver` where none is asked for: chord steps on a kept
+    /// LU factorisation (see [`Dfg1Config::default`]); with the multigrid a fresh setup at
+    /// every step, whose solves Newton's forcing term keeps short (level 4, W(2,2), one
+    /// thread: 5 steps of 1–4 FGMRES iterations, 12 in all; chord steps on a kept setup
+    /// solve each to below Newton's tolerance, 10 steps of 11.7).
+    pub fn default_jacobian(solver: &str) -> JacobianUpdate {
+        if eulerfsi::linsolve::multigrid::NAMES.contains(&solver) {
+            JacobianUpdate::EveryStep
+        } else {
+            Self::default().jacobian
+        }
+    }
+}
+
+/// Newton's tolerance on ‖R‖₂ on the level whose values are reported. C_L, a hundredth of
+/// C_D, is the value most sensitive to what Newton leaves: at 1e-11 two starts (nested or
+/// from zero) or solvers (LU, multigrid) gave C_L 1.7e-7 apart relative at level 2; at 1e-13
+/// the level-4 values of LU and multigrid agree to 5e-12 (C_L) and 3e-14 (C_D), for one
+/// Newton step more at most (the residual reaches 1e-15 with LU, the rounding floor).
+const ABS_TOL: f64 = 1e-13;
+
+/// Newton's tolerance on the coarser levels of the nested iteration.
+const COARSE_ABS_TOL: f64 = 1e-8;
+
+/// The forcing term of an iterative solver's Newton steps (the multigrid's; LU solves
+/// exactly): from a prolongated solution the first step is already in Newton's quadratic
+/// region and is asked for 1e-4, so that the finest mesh takes two steps, not three (level
+/// 4, W(2,2): 2 setups and 9 FGMRES iterations instead of 3 and 10).
+fn nested_forcing(prolongated: bool) -> Forcing {
+    if prolongated {
+        Forcing::EisenstatWalkerFrom(1e-4)
+    } else {
+        Forcing::EisenstatWalker
     }
 }
 
@@ -179,12 +223,12 @@ impl Default for Dfg1Config {
 pub fn solve_level(level: usize, cfg: &Dfg1Config) -> Result<DfgValues, HarnessError> {
     let (solver, verbose) = (cfg.solver.as_str(), cfg.verbose);
     let t = Instant::now();
-    let mesh = cfg
+    let coarse_mesh = cfg
         .mesh
         .build()
-        .map_err(|e| HarnessError::Other(format!("DFG coarse mesh: {e}")))?
-        .refined(level);
-    let problem = SteadyFlow {
+        .map_err(|e| HarnessError::Other(format!("DFG coarse mesh: {e}")))?;
+    let mesh = coarse_mesh.refined(level);
+    let mut problem = SteadyFlow {
         nu: NU,
         convection: true,
         viscous: ViscousForm::Gradient,
@@ -199,12 +243,42 @@ pub fn solve_level(level: usize, cfg: &Dfg1Config) -> Result<DfgValues, HarnessE
         quadrature: cfg.quadrature,
         newton: NewtonSettings {
             verbose,
-            abs_tol: 1e-11,
+            abs_tol: ABS_TOL,
             jacobian: cfg.jacobian,
             ..NewtonSettings::default()
         },
     };
-    let (disc, mut x) = problem.discretise(&mesh)?;
+    // nested iteration: Newton on each coarser mesh from the solution of the one before, the
+    // finest from the prolongated solution of the next coarser
+    let mut start: Option<(eulerfsi::discretisation::Discretisation, Vec<f64>)> = None;
+    let first = if cfg.nested { 0 } else { level };
+    let t_coarse = Instant::now();
+    for l in first..level {
+        let (disc, x0) = problem.discretise(&coarse_mesh.refined(l))?;
+        let mut x = match &start {
+            Some((dc, xc)) => problem.prolongated_start(dc, xc, &disc).unwrap_or(x0),
+            None => x0,
+        };
+        problem.newton.forcing = nested_forcing(start.is_some());
+        // a coarse level is the next one's start: its discretisation error (above 1e-6
+        // relative in C_D below level 4) is what the finer Newton removes, so rounding-level
+        // convergence there would be work for nothing
+        problem.newton.abs_tol = COARSE_ABS_TOL;
+        let mut lin = make_solver(solver, &disc.assembler.dofs)?;
+        problem.solve_on(&disc, &mut x, lin.as_mut())?;
+        start = Some((disc, x));
+    }
+    let coarse_levels_s = t_coarse.elapsed().as_secs_f64();
+    let (disc, x0) = problem.discretise(&mesh)?;
+    let mut x = match &start {
+        Some((dc, xc)) => problem
+            .prolongated_start(dc, xc, &disc)
+            .ok_or_else(|| HarnessError::Other("nested iteration: no prolongation".into()))?,
+        None => x0,
+    };
+    problem.newton.forcing = nested_forcing(start.is_some());
+    problem.newton.abs_tol = ABS_TOL;
+    drop(start);
     let mut lu = make_solver(solver, &disc.assembler.dofs)?;
     let newton = problem.solve_on(&disc, &mut x, lu.as_mut())?;
     let asm = &disc.assembler;
@@ -237,6 +311,7 @@ pub fn solve_level(level: usize, cfg: &Dfg1Config) -> Result<DfgValues, HarnessE
         factorisations: newton.factorisations,
         linear_iterations: newton.linear_iterations,
         wall_s: t.elapsed().as_secs_f64(),
+        coarse_levels_s,
         assemble_s: newton.assemble_s + disc.setup_s,
         factor_s: newton.factor_s,
         solve_s: newton.solve_s,
@@ -266,6 +341,10 @@ pub struct DfgRow {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub linear_iterations: Option<f64>,
     pub wall_s: f64,
+    /// Of `wall_s`: Newton on the coarser meshes of the nested iteration (the finest
+    /// mesh's Newton starts from their prolongated solution; its own steps are the
+    /// `newton_iters`, `factorisations` and the `*_s` columns after this one).
+    pub coarse_levels_s: f64,
     pub assemble_s: f64,
     pub factor_s: f64,
     pub solve_s: f64,
@@ -331,6 +410,7 @@ pub fn run(levels: Levels, cfg: &Dfg1Config) -> Result<SuiteResult, HarnessError
             linear_iterations: (v.linear_iterations > 0)
                 .then(|| v.linear_iterations as f64 / v.newton_iters.max(1) as f64),
             wall_s: v.wall_s,
+            coarse_levels_s: v.coarse_levels_s,
             assemble_s: v.assemble_s,
             factor_s: v.factor_s,
             solve_s: v.solve_s,
@@ -519,10 +599,11 @@ impl Suite for Dfg2d1 {
         let levels = o.levels.unwrap_or(Levels { first: 1, last: 3 });
         let cfg = Dfg1Config {
             solver: o.solver.clone(),
-            jacobian: o.jacobian_update(Dfg1Config::default().jacobian),
+            jacobian: o.jacobian_update(Dfg1Config::default_jacobian(&o.solver)),
             quadrature: o.quadrature,
             verbose: o.verbose,
             mesh: o.dfg_mesh.clone().unwrap_or_default(),
+            nested: o.nested,
         };
         run(levels, &cfg)
     }

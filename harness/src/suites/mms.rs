@@ -24,7 +24,7 @@ use eulerfsi::fem::quadrature::QuadratureRule;
 use eulerfsi::flow::boundary::{dirichlet_everywhere, SpaceTimeVector};
 use eulerfsi::flow::navier_stokes::{Forcing, ViscousForm};
 use eulerfsi::flow::steady::{FlowSolution, SteadyFlow};
-use eulerfsi::newton::NewtonSettings;
+use eulerfsi::newton::{Forcing as ForcingTerm, NewtonSettings};
 use serde::Serialize;
 use serde_json::{json, Map};
 
@@ -125,6 +125,28 @@ pub fn solve(
     solver: &str,
     verbose: bool,
 ) -> Result<FlowSolution, HarnessError> {
+    solve_forced(
+        kind,
+        mesh,
+        basis,
+        quadrature,
+        solver,
+        verbose,
+        NewtonSettings::default().forcing,
+    )
+}
+
+/// [`solve`] with the forcing term of an iterative linear solver's Newton steps given
+/// (the scaling suite's fixed relative tolerance).
+pub fn solve_forced(
+    kind: FlowKind,
+    mesh: &QuadMesh,
+    basis: PressureBasis,
+    quadrature: usize,
+    solver: &str,
+    verbose: bool,
+    forcing: ForcingTerm,
+) -> Result<FlowSolution, HarnessError> {
     let target = viscosity(kind);
     let convection = kind == FlowKind::NavierStokes;
     let stages: Vec<f64> = match kind {
@@ -142,9 +164,21 @@ pub fn solve(
     };
     let g = |p: [f64; 2], _t: f64| exact::velocity(p);
     let f0 = exact::forcing(stages[0], convection);
-    let (mut disc, mut x) =
-        manufactured_problem(mesh, stages[0], convection, &f0, &g, quadrature, verbose)
-            .discretise(mesh)?;
+    let newton = NewtonSettings {
+        verbose,
+        forcing,
+        ..NewtonSettings::default()
+    };
+    let (mut disc, mut x) = manufactured_problem(
+        mesh,
+        stages[0],
+        convection,
+        &f0,
+        &g,
+        quadrature,
+        newton.clone(),
+    )
+    .discretise(mesh)?;
     disc.pressure_basis = basis;
     // the solver is built from the discretisation's own dof map (static condensation needs
     // its cell blocks), so no second dof map is made
@@ -152,7 +186,7 @@ pub fn solve(
     let mut total = eulerfsi::newton::NewtonReport::default();
     for &nu in &stages {
         let f = exact::forcing(nu, convection);
-        let rep = manufactured_problem(mesh, nu, convection, &f, &g, quadrature, verbose)
+        let rep = manufactured_problem(mesh, nu, convection, &f, &g, quadrature, newton.clone())
             .solve_on(&disc, &mut x, lu.as_mut())?;
         total.iterations += rep.iterations;
         total.factorisations += rep.factorisations;
@@ -176,7 +210,7 @@ fn manufactured_problem<'a>(
     f: &'a Forcing<'a>,
     g: &'a SpaceTimeVector,
     quadrature: usize,
-    verbose: bool,
+    newton: NewtonSettings,
 ) -> SteadyFlow<'a> {
     SteadyFlow {
         nu,
@@ -186,10 +220,7 @@ fn manufactured_problem<'a>(
         boundary: dirichlet_everywhere(mesh, g),
         time: 0.0,
         quadrature,
-        newton: NewtonSettings {
-            verbose,
-            ..NewtonSettings::default()
-        },
+        newton,
     }
 }
 

@@ -57,6 +57,12 @@ pub const NAME: &str = "scaling";
 /// Peak memory a cell may reach (the bound for the level-9 Stokes solve).
 pub const MEMORY_BUDGET_GIB: f64 = 24.0;
 
+/// The relative residual ‖J δ + R‖/‖R‖ every Newton step's iterative solve is asked for, so
+/// that the iteration counts are those of one linear problem solved to a fixed accuracy
+/// (Newton's own forcing term, [`eulerfsi::newton::Forcing::EisenstatWalker`], would make
+/// them depend on how far each step is from convergence).
+pub const SCALING_RELATIVE_RESIDUAL: f64 = 1e-8;
+
 /// Peak memory growth per level assumed for a direct LU: nested-dissection fill grows as
 /// N log N in 2D (George 1973), a little more than ×4 per level; measured on this machine
 /// from level 5 to 6 with `faer+sc`: ×4.7 (Stokes), ×5.1 (cylinder-shear); with margin.
@@ -192,13 +198,16 @@ pub fn run_cell(problem: Problem, solver: &str, level: usize) -> Result<CellOutc
                 FlowKind::NavierStokes
             };
             let mesh = MeshKind::Uniform.mesh(level);
-            let sol = mms::solve(
+            // every Newton step's multigrid solve to the measure, a relative
+            // residual of 1e-8 (Stokes, linear, takes one step to Newton's tolerance)
+            let sol = mms::solve_forced(
                 kind,
                 &mesh,
                 PressureBasis::NonParametric,
                 eulerfsi::flow::navier_stokes::GAUSS_POINTS,
                 solver,
                 false,
+                eulerfsi::newton::Forcing::Fixed(SCALING_RELATIVE_RESIDUAL),
             )?;
             total.add(&sol.newton);
             sol.dofs().n_dofs
@@ -212,6 +221,7 @@ pub fn run_cell(problem: Problem, solver: &str, level: usize) -> Result<CellOutc
             })?;
             let mut problem = scene.problem();
             problem.newton.jacobian = JacobianUpdate::EveryStep;
+            problem.newton.forcing = eulerfsi::newton::Forcing::Fixed(SCALING_RELATIVE_RESIDUAL);
             let mut state = problem.start(&scene.mesh, 0.0)?;
             let mut lu = make_solver(solver, state.dofs())?;
             for r in scene.step(&problem, &mut state, lu.as_mut())? {

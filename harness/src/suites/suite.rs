@@ -99,6 +99,9 @@ pub struct SuiteOptions {
     pub elastic: ElasticOptions,
     /// Coarse mesh of the DFG suites.
     pub dfg_mesh: Option<DfgChannelMesh>,
+    /// dfg-2d1: nested iteration (Newton on each level from the prolongated solution of the
+    /// coarser one).
+    pub nested: bool,
     /// The report profile that asked for this run (None: `eulerfsi verify`); the
     /// stability map runs the profile's grid.
     pub profile: Option<Profile>,
@@ -120,6 +123,7 @@ impl Default for SuiteOptions {
             krylov: None,
             elastic: ElasticOptions::default(),
             dfg_mesh: None,
+            nested: true,
             profile: None,
         }
     }

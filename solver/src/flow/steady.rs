@@ -12,6 +12,7 @@ use crate::fem::dofmap::{DofMap, FieldSet};
 use crate::fem::mesh::QuadMesh;
 use crate::flow::boundary::{apply_velocity_data, dirichlet_parts, VelocityBc};
 use crate::flow::navier_stokes::{Forcing, NavierStokes, ViscousForm};
+use crate::linsolve::multigrid::prolongate;
 use crate::linsolve::LinearSolver;
 use crate::newton::{self, NewtonError, NewtonReport, NewtonSettings, NonlinearSystem};
 use crate::sparse::CscMatrix;
@@ -56,6 +57,8 @@ impl FlowSolution {
 struct System<'a> {
     asm: &'a Assembler,
     kernel: &'a dyn CellKernel,
+    /// Stokes (no convection): R is affine in x.
+    linear: bool,
 }
 
 impl NonlinearSystem for System<'_> {
@@ -70,6 +73,9 @@ impl NonlinearSystem for System<'_> {
     }
     fn new_matrix(&self) -> CscMatrix {
         self.asm.new_matrix()
+    }
+    fn is_linear(&self) -> bool {
+        self.linear
     }
 }
 
@@ -125,6 +131,28 @@ impl<'a> SteadyFlow<'a> {
         Ok(FlowSolution { disc, x, newton })
     }
 
+    /// The start of Newton on `fine` from the solution `xc` on `coarse`, whose mesh `fine`'s
+    /// refines once: a nested iteration (Hackbusch 1985, "Multi-Grid Methods and
+    /// Applications", §5.4), the coarse solution prolongated ([`prolongate`]) with `fine`'s
+    /// Dirichlet values. It is within the coarse mesh's discretisation error of the fine
+    /// solution, where a zero start is O(1) away, so Newton on the fine mesh, the costly one,
+    /// needs only the last steps of its quadratic convergence. `None` where the meshes are not
+    /// so related (see [`prolongate`]).
+    pub fn prolongated_start(
+        &self,
+        coarse: &Discretisation,
+        xc: &[f64],
+        fine: &Discretisation,
+    ) -> Option<Vec<f64>> {
+        let mut x = prolongate(coarse.dofs(), fine.dofs(), xc)?;
+        apply_velocity_data(fine, &self.boundary, &mut x, self.time);
+        if let Some(pin) = fine.pinned_pressure {
+            // the constraint of the pinned pressure, which Newton's iterates satisfy
+            x[pin] = 0.0;
+        }
+        Some(x)
+    }
+
     /// Newton on an existing discretisation from the initial guess `x` (which must carry
     /// the Dirichlet values), e.g. the solution at a larger viscosity in a continuation.
     pub fn solve_on(
@@ -137,6 +165,7 @@ impl<'a> SteadyFlow<'a> {
         let mut system = System {
             asm: &disc.assembler,
             kernel: &kernel,
+            linear: !self.convection,
         };
         let report = newton::solve(&mut system, x, solver, &self.newton)?;
         disc.normalise_pressure(x);

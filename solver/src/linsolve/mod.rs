@@ -62,11 +62,24 @@ pub trait LinearSolver: Send {
     fn iterations(&self) -> usize {
         0
     }
-    /// For an iterative solver: also stop only once ‖b − A x‖₂ ≤ `target` (absolute), if
-    /// that is tighter than its own relative tolerance; `None` clears it. Newton sets it
-    /// below its own tolerance, so that the step of a linear problem (Stokes) ends Newton
-    /// at once instead of leaving rel_tol ‖R₀‖ for a second solve. Direct solvers ignore it.
+    /// For an iterative solver: stop once ‖b − A x‖₂ ≤ `target` (absolute) instead of at its
+    /// own relative tolerance; `None` clears it. Newton sets it below its own tolerance, so
+    /// that the step of a linear problem (Stokes) ends Newton at once instead of leaving
+    /// rel_tol ‖R₀‖ for a second solve, and to its forcing term ηₖ ‖R‖ on a nonlinear one
+    /// (inexact Newton). Direct solvers ignore it.
     fn set_target_residual(&mut self, _target: Option<f64>) {}
+    /// Whether `solve_in_place` is an iterative solve to a tolerance (multigrid), which
+    /// Newton may then ask for less than full accuracy ([`crate::newton::Forcing`]).
+    fn is_iterative(&self) -> bool {
+        false
+    }
+    /// Overwrites `v` with M⁻¹ v for the preconditioner M this solver makes of the last
+    /// factored matrix: the solve itself for a direct solver, one cycle for the multigrid
+    /// (whose own solve is an FGMRES iteration of many). Newton's Krylov steps precondition
+    /// FGMRES on the current Jacobian with it.
+    fn precondition(&mut self, v: &mut [f64]) -> Result<(), LinearSolverError> {
+        self.solve_in_place(v)
+    }
 }
 
 /// Linear solver names: the back ends accepted by [`solver_by_name`] and

@@ -382,6 +382,36 @@ const CHILD_ORIGIN: [[f64; 2]; 4] = [[-1.0, -1.0], [0.0, -1.0], [0.0, 0.0], [-1.
 /// to zero mean and the pin on the coarsest level only, needs the pinned row's divergence
 /// equation, which the assembled matrix no longer has.
 fn prolongation(fine: &LevelLayout, coarse: &LevelLayout, to_fine: &[usize]) -> (Csr, Csr) {
+    let rows = prolongation_rows(fine, coarse);
+    let mut sources: Vec<Vec<(usize, f64)>> = vec![Vec::new(); coarse.n_dofs];
+    for (&(kind, of), &(_, oc)) in fine.fields.iter().zip(&coarse.fields) {
+        match kind {
+            FieldKind::Q2 => {
+                for (nc, &nf) in to_fine.iter().enumerate() {
+                    sources[oc + nc].push((of + nf, 1.0));
+                }
+            }
+            FieldKind::P1Disc => {
+                for c in 0..coarse.n_cells() {
+                    for m in 0..4 {
+                        let (a, b) = (of + 3 * (4 * c + m), oc + 3 * c);
+                        for k in 0..3 {
+                            sources[b + k].push((a + k, 1.0));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    (
+        Csr::from_rows(coarse.n_dofs, rows),
+        Csr::from_rows(fine.n_dofs, sources),
+    )
+}
+
+/// The rows of P (see [`prolongation`]): a fine Q2 node's values at it of the coarse cell's
+/// basis, a fine cell's P1disc dofs from its parent's linear function.
+fn prolongation_rows(fine: &LevelLayout, coarse: &LevelLayout) -> Vec<Vec<(usize, f64)>> {
     let n_q2f = fine.coords.len();
     // Q2 node weights
     let mut node_rows: Vec<Option<Vec<(usize, f64)>>> = vec![None; n_q2f];
@@ -406,16 +436,12 @@ fn prolongation(fine: &LevelLayout, coarse: &LevelLayout, to_fine: &[usize]) -> 
         }
     }
     let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); fine.n_dofs];
-    let mut sources: Vec<Vec<(usize, f64)>> = vec![Vec::new(); coarse.n_dofs];
     for (&(kind, of), &(_, oc)) in fine.fields.iter().zip(&coarse.fields) {
         match kind {
             FieldKind::Q2 => {
                 for (nf, r) in node_rows.iter().enumerate() {
                     let r = r.as_ref().expect("every fine node lies in a coarse cell");
                     rows[of + nf] = r.iter().map(|&(nc, w)| (oc + nc, w)).collect();
-                }
-                for (nc, &nf) in to_fine.iter().enumerate() {
-                    sources[oc + nc].push((of + nf, 1.0));
                 }
             }
             FieldKind::P1Disc => {
@@ -428,17 +454,37 @@ fn prolongation(fine: &LevelLayout, coarse: &LevelLayout, to_fine: &[usize]) -> 
                         rows[a] = vec![(b, 1.0), (b + 1, xf[0] - xc[0]), (b + 2, xf[1] - xc[1])];
                         rows[a + 1] = vec![(b + 1, 1.0)];
                         rows[a + 2] = vec![(b + 2, 1.0)];
-                        for k in 0..3 {
-                            sources[b + k].push((a + k, 1.0));
-                        }
                     }
                 }
             }
         }
     }
-    (
-        Csr::from_rows(coarse.n_dofs, rows),
-        Csr::from_rows(fine.n_dofs, sources),
+    rows
+}
+
+/// A function of the discrete space of `coarse` on the once refined mesh of `fine`
+/// (`QuadMesh::refined`: cell 4c + m is child m of cell c) by the multigrid's prolongation,
+/// exact for that space, on isoparametric boundary cells too: the start of a nested
+/// iteration, where Newton on the fine mesh starts from the coarse mesh's solution.
+/// `None` where the meshes are not so related (other cell counts or fields) or periodic
+/// (whose identified nodes sit on one side only).
+pub fn prolongate(coarse: &DofMap, fine: &DofMap, xc: &[f64]) -> Option<Vec<f64>> {
+    let kinds = |d: &DofMap| d.fields.iter().map(|f| f.kind).collect::<Vec<FieldKind>>();
+    if fine.n_cells != 4 * coarse.n_cells
+        || kinds(coarse) != kinds(fine)
+        || coarse.periodic.is_some()
+        || fine.periodic.is_some()
+        || xc.len() != coarse.n_dofs
+    {
+        return None;
+    }
+    let layout =
+        |d: &DofMap| LevelLayout::new(d.cell_q2_nodes.clone(), d.q2_coords.clone(), &kinds(d));
+    let rows = prolongation_rows(&layout(fine), &layout(coarse));
+    Some(
+        rows.iter()
+            .map(|r| r.iter().map(|&(j, w)| w * xc[j]).sum())
+            .collect(),
     )
 }
 
@@ -509,12 +555,20 @@ struct LevelOperator {
     /// Column-major inverses of the cells' local blocks, nloc² each (empty on the coarsest),
     /// in single precision (see [`Levels::local_inverses`]).
     local_inv: Vec<f32>,
+    /// The CSC pattern `a` was built from, and for each entry of `a` its position in the CSC
+    /// values: while a new matrix has the same pattern (`Arc` identity: every Newton step's
+    /// Jacobian, and the Galerkin products of it) its values are gathered into `a` and the
+    /// inverses are overwritten in place. Transposing afresh and filling new buffers cost
+    /// a third of a level-4 DFG setup (0.19 s of the finest level's 0.43 s for the matrix
+    /// and the inverses), mostly in first touches of fresh pages.
+    pattern: Arc<SparsityPattern>,
+    source: Vec<u32>,
 }
 
 /// CSC → CSR with the values rounded to single precision: the level matrices the cycle
 /// streams ([`LevelOperator::a`]), built straight from the CSC so that no double-precision
 /// copy of the (largest, finest) matrix is made only to be rounded.
-fn to_csr_single(a: &CscMatrix) -> Csr<f32> {
+fn to_csr_single(a: &CscMatrix) -> (Csr<f32>, Vec<u32>) {
     let n = a.n();
     let (cp, ri) = (a.pattern.col_ptr(), a.pattern.row_idx());
     let mut ptr = vec![0usize; n + 1];
@@ -526,21 +580,32 @@ fn to_csr_single(a: &CscMatrix) -> Csr<f32> {
     }
     let mut next = ptr.clone();
     assert!(u32::try_from(n).is_ok(), "{n} columns");
+    assert!(u32::try_from(ri.len()).is_ok(), "{} entries", ri.len());
     let mut idx = vec![0u32; ri.len()];
     let mut val = vec![0.0f32; ri.len()];
+    let mut source = vec![0u32; ri.len()];
     for j in 0..n {
         for k in cp[j]..cp[j + 1] {
             let i = ri[k];
             idx[next[i]] = j as u32;
             val[next[i]] = a.values[k] as f32;
+            source[next[i]] = k as u32;
             next[i] += 1;
         }
     }
-    Csr {
+    let csr = Csr {
         n_cols: n,
         ptr,
         idx,
         val,
+    };
+    (csr, source)
+}
+
+/// The values of `a` (same pattern as the one `csr` was built from) into `csr`, rounded.
+fn refill_single(csr: &mut Csr<f32>, source: &[u32], a: &CscMatrix) {
+    for (v, &k) in csr.val.iter_mut().zip(source) {
+        *v = a.values[k as usize] as f32;
     }
 }
 
@@ -594,7 +659,9 @@ fn galerkin(
     let mut ctouched: Vec<usize> = Vec::new();
     let mut col_ptr = Vec::with_capacity(nc + 1);
     col_ptr.push(0);
-    let (mut row_idx, mut values) = (Vec::new(), Vec::new());
+    // the kept pattern's size, which the product almost always has again: no regrowth
+    let nnz = pattern.map_or(0, |p| p.row_idx().len());
+    let (mut row_idx, mut values) = (Vec::with_capacity(nnz), Vec::with_capacity(nnz));
     for j in 0..nc {
         // column j of A P (fine rows), zero where masked
         for (i_f, w) in pt.row(j) {
@@ -760,9 +827,14 @@ impl Levels {
     /// Turek 2007 ("Performance and accuracy of hardware-oriented native-, emulated- and
     /// mixed-precision solvers in FEM simulations", Int. J. Parallel Emergent Distrib.
     /// Syst. 22), the FEAST multigrid's.
-    fn local_inverses(lay: &LevelLayout, a: &Csr<f32>) -> Result<Vec<f32>, LinearSolverError> {
+    fn local_inverses(
+        lay: &LevelLayout,
+        a: &Csr<f32>,
+        out: &mut Vec<f32>,
+    ) -> Result<(), LinearSolverError> {
         let nloc = lay.nloc();
-        let mut out = vec![0.0f32; lay.n_cells() * nloc * nloc];
+        // every entry is overwritten below: a kept buffer of the right size is reused as it is
+        out.resize(lay.n_cells() * nloc * nloc, 0.0);
         let mut loc = vec![usize::MAX; a.n_rows()];
         // the block, column-major (the sweep's layout)
         let mut block = vec![0.0f64; nloc * nloc];
@@ -796,7 +868,7 @@ impl Levels {
                 *o = v as f32;
             }
         }
-        Ok(out)
+        Ok(())
     }
 }
 
@@ -947,17 +1019,32 @@ impl LinearSolver for Multigrid {
         // each level's matrix rounded to single precision, and the Vanka inverses of its
         // blocks as rounded: each local solve is then exact for the operator whose residuals
         // the sweep computes
-        let level_operator = |l: usize, m: &CscMatrix, constrained: Vec<bool>| {
-            let a = to_csr_single(m);
-            let local_inv = if l + 1 < nl {
-                Levels::local_inverses(&h.levels[l], &a)?
-            } else {
-                Vec::new()
+        // the last setup's operators, whose buffers are reused where the pattern is the same;
+        // until this one succeeds there is none (a failed setup leaves no solver)
+        let mut old = std::mem::take(&mut self.levels.ops).into_iter();
+        let old_fine = self.fine.take();
+        let mut level_operator = |l: usize, m: &CscMatrix, constrained: Vec<bool>| {
+            let (a, source, mut local_inv) = match old.next() {
+                Some(mut op) if Arc::ptr_eq(&op.pattern, &m.pattern) => {
+                    refill_single(&mut op.a, &op.source, m);
+                    (op.a, op.source, op.local_inv)
+                }
+                _ => {
+                    let (a, source) = to_csr_single(m);
+                    (a, source, Vec::new())
+                }
             };
+            if l + 1 < nl {
+                Levels::local_inverses(&h.levels[l], &a, &mut local_inv)?;
+            } else {
+                local_inv = Vec::new();
+            }
             Ok::<_, LinearSolverError>(LevelOperator {
                 a,
                 constrained,
                 local_inv,
+                pattern: m.pattern.clone(),
+                source,
             })
         };
         let constrained = constrained_rows(a);
@@ -987,7 +1074,14 @@ impl LinearSolver for Multigrid {
         }
         self.coarse_lu.factor(coarse_csc.as_ref().unwrap_or(a))?;
         self.levels.ops = ops;
-        self.fine = Some(a.clone());
+        // FGMRES' fine matrix, into the old one's buffer when the pattern is the same
+        self.fine = Some(match old_fine {
+            Some(mut f) if Arc::ptr_eq(&f.pattern, &a.pattern) => {
+                f.values.copy_from_slice(&a.values);
+                f
+            }
+            _ => a.clone(),
+        });
         self.timings = SolverTimings {
             symbolic_s: 0.0,
             numeric_s: t.elapsed().as_secs_f64(),
@@ -1006,9 +1100,9 @@ impl LinearSolver for Multigrid {
         let mut x = vec![0.0; b.len()];
         self.last_history.clear();
         let settings = self.levels.settings;
-        // the caller's target where it is tighter, but no tighter than rounding allows
+        // the caller's target instead of rel_tol, but no tighter than rounding allows
         let tol = match self.target_residual {
-            Some(t) => (settings.rel_tol * bnorm).min(t).max(MIN_REL_TOL * bnorm),
+            Some(t) => t.max(MIN_REL_TOL * bnorm),
             None => settings.rel_tol * bnorm,
         };
         let levels = &self.levels;
@@ -1108,6 +1202,22 @@ impl LinearSolver for Multigrid {
 
     fn set_target_residual(&mut self, target: Option<f64>) {
         self.target_residual = target;
+    }
+
+    fn is_iterative(&self) -> bool {
+        true
+    }
+
+    fn precondition(&mut self, v: &mut [f64]) -> Result<(), LinearSolverError> {
+        if self.fine.is_none() {
+            return Err(LinearSolverError::NotFactored { solver: NAME });
+        }
+        self.work
+            .resize(self.levels.hierarchy.n_levels(), CycleWork::default());
+        let b = v.to_vec();
+        v.iter_mut().for_each(|e| *e = 0.0);
+        self.levels
+            .cycle(&mut self.coarse_lu, &mut self.work, 0, v, &b)
     }
 }
 
@@ -1330,6 +1440,120 @@ mod tests {
             let d = rel_diff(&x, &x_lu);
             assert!(d < 1e-10, "{name}: |x − x_LU|/|x_LU| = {d:e}");
         }
+    }
+
+    /// A setup on a matrix with the kept pattern (the same `Arc`: the next Newton step's
+    /// Jacobian) refills the kept level matrices and inverses in place; the solve is the one
+    /// a fresh multigrid gives, to the last bit.
+    #[test]
+    fn a_new_matrix_on_the_kept_pattern_gives_the_fresh_setups_solution() {
+        let (dofs, jac_ns, _) = system(4, true, false);
+        let (_, jac_stokes, b) = system(4, false, false);
+        assert_eq!(jac_ns.pattern.row_idx(), jac_stokes.pattern.row_idx());
+        let next = CscMatrix {
+            pattern: jac_ns.pattern.clone(),
+            values: jac_stokes.values.clone(),
+        };
+        let mut kept = crate::discretisation::linear_solver("mg-w", &dofs).unwrap();
+        kept.factor(&jac_ns).unwrap();
+        kept.factor(&next).unwrap();
+        let mut x = b.clone();
+        kept.solve_in_place(&mut x).unwrap();
+        let mut fresh = crate::discretisation::linear_solver("mg-w", &dofs).unwrap();
+        fresh.factor(&next).unwrap();
+        let mut y = b.clone();
+        fresh.solve_in_place(&mut y).unwrap();
+        assert_eq!(kept.iterations(), fresh.iterations());
+        assert!(x == y, "|x − y|/|y| = {:e}", rel_diff(&x, &y));
+    }
+
+    /// `prolongate` carries a function of the coarse mesh's Q2/P1disc space to the once
+    /// refined mesh's dofs exactly (x²y² + xy is in Q2 on rectangles, a + bx + cy in P1disc),
+    /// and declines meshes that are not so related.
+    #[test]
+    fn prolongate_carries_a_coarse_function_to_the_refined_mesh_exactly() {
+        let base = QuadMesh::rectangle([0.0, 2.0], [-1.0, 0.5], 2, 3);
+        let (mc, mf) = (base.refined(1), base.refined(2));
+        let (dc, df) = (
+            DofMap::new(&mc, &FieldSet::flow()),
+            DofMap::new(&mf, &FieldSet::flow()),
+        );
+        let q = |p: [f64; 2]| p[0] * p[0] * p[1] * p[1] + p[0] * p[1];
+        let lin = [0.3, -1.2, 0.7];
+        let values = |d: &DofMap| {
+            let lay = LevelLayout::new(
+                d.cell_q2_nodes.clone(),
+                d.q2_coords.clone(),
+                &d.fields.iter().map(|f| f.kind).collect::<Vec<_>>(),
+            );
+            let mut v = vec![0.0; d.n_dofs];
+            for &(kind, off) in &lay.fields {
+                match kind {
+                    FieldKind::Q2 => {
+                        for (k, p) in lay.coords.iter().enumerate() {
+                            v[off + k] = q(*p);
+                        }
+                    }
+                    FieldKind::P1Disc => {
+                        for (c, g) in lay.cell_q2.iter().enumerate() {
+                            let xc = lay.coords[g[8]];
+                            v[off + 3 * c] = lin[0] + lin[1] * xc[0] + lin[2] * xc[1];
+                            v[off + 3 * c + 1] = lin[1];
+                            v[off + 3 * c + 2] = lin[2];
+                        }
+                    }
+                }
+            }
+            v
+        };
+        let got = prolongate(&dc, &df, &values(&dc)).expect("related meshes");
+        let want = values(&df);
+        let err = got
+            .iter()
+            .zip(&want)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-12, "largest error {err:e}");
+        // twice refined is not once refined
+        let dc0 = DofMap::new(&base, &FieldSet::flow());
+        assert!(prolongate(&dc0, &df, &vec![0.0; dc0.n_dofs]).is_none());
+    }
+
+    /// Newton with the multigrid on a nonlinear problem (Navier–Stokes) solves each step only
+    /// to its forcing term (Eisenstat–Walker): far fewer FGMRES iterations than steps solved
+    /// to 1e-12 each, the same solution to Newton's tolerance.
+    #[test]
+    fn inexact_newton_steps_cost_fewer_multigrid_iterations() {
+        let mesh = QuadMesh::distorted_unit_square(4);
+        let g = |p: [f64; 2], _t: f64| [p[1] * (1.0 - p[1]) * p[0], 0.3 * p[0] * p[0]];
+        let f = |p: [f64; 2]| [p[0].sin() * p[1], p[1].cos()];
+        let solve = |forcing: crate::newton::Forcing| {
+            let problem = SteadyFlow {
+                nu: 0.05,
+                convection: true,
+                viscous: ViscousForm::Gradient,
+                forcing: Some(&f),
+                boundary: dirichlet_everywhere(&mesh, &g),
+                time: 0.0,
+                quadrature: 3,
+                newton: NewtonSettings {
+                    forcing,
+                    ..NewtonSettings::default()
+                },
+            };
+            let (disc, mut x) = problem.discretise(&mesh).unwrap();
+            let mut mg = crate::discretisation::linear_solver("mg-w", disc.dofs()).unwrap();
+            let rep = problem.solve_on(&disc, &mut x, mg.as_mut()).unwrap();
+            (x, rep)
+        };
+        let (x_ew, ew) = solve(crate::newton::Forcing::EisenstatWalker);
+        let (x_tight, tight) = solve(crate::newton::Forcing::Fixed(1e-12));
+        assert!(
+            2 * ew.linear_iterations < tight.linear_iterations,
+            "Eisenstat–Walker {ew:?}, η = 1e-12 {tight:?}"
+        );
+        let d = rel_diff(&x_ew, &x_tight);
+        assert!(d < 1e-8, "|x_EW − x_tight|/|x_tight| = {d:e}");
     }
 
     /// FGMRES with a V(2,2)-cycle reaches the LU solution, with few iterations, on the
