@@ -70,6 +70,18 @@ pub struct MultigridSettings {
     /// Damping ω of the Vanka update.
     pub damping: f64,
     /// Coarsen while a level has more cells than this.
+    ///
+    /// 256 (the unit square's level 4, h = 1/16) by default, not fewer: the Galerkin
+    /// operators of convection-dominated flow on coarser grids no longer resolve it, and
+    /// their corrections spoil the cycle. Navier–Stokes at ν = 0.01 (`examples/multigrid.rs
+    /// --ns`, Re ≈ 100, V(2,2), FGMRES to 1e-8, levels 5–8): 85, 71, 88 FGMRES iterations at
+    /// levels 5–7 coarsened to 16 cells, 18, 17, 19, 23 to 64, 10, 10, 11, 13 to 256. The
+    /// MMS at ν = 0.01 likewise (`eulerfsi scaling-cell --problem mms-ns --solver mg`, each
+    /// Newton step to 1e-8): 9.8, 10.8, 12.2 per step at levels 5–7 to 16 cells, 6.6, 6.8,
+    /// 7.4, 7.8 at levels 5–8 to 256, in 0.6 of the time, and both W-cycles, which did not
+    /// converge there at all, do (W(2,2) 6.6 and 6.0 at levels 5, 6). Stokes is indifferent
+    /// (W(1,1), levels 5–8: 10, 10, 10, 10 iterations either way, the coarse LU of 256 cells
+    /// costs milliseconds). Below 256 cells the multigrid is that LU.
     pub coarsest_cells: usize,
     /// Converged when ‖b − A x‖₂ ≤ `rel_tol` ‖b‖₂.
     pub rel_tol: f64,
@@ -85,7 +97,8 @@ impl Default for MultigridSettings {
             pre_smoothing: 2,
             post_smoothing: 2,
             damping: 1.0,
-            coarsest_cells: 16,
+            // see the field's documentation
+            coarsest_cells: 256,
             // a Newton step's solve: the MMS Stokes errors (levels 2-5) differ from faer+sc
             // by at most 3.0e-8 (trapezoid L5 p_l2), as much as two LU orderings differ
             // there (faer-metis+sc: 2.8e-8); 1e-12 changes nothing of that
@@ -109,14 +122,14 @@ impl Default for MultigridSettings {
 /// steps W(1,1) takes 27 and 43 FGMRES iterations per solve at levels 2 and 3 and does not
 /// reach the tolerance in 200 at level 4, where W(2,2) takes 13.6, 12.1 and 11.7 (`eulerfsi verify
 /// dfg-2d1 --levels 2..4 --solver mg-w1|mg-w`). So `mg-w` is the two-step cycle and
-/// `mg-w1` the cheaper one for smooth problems on regular meshes. Neither W-cycle is for
-/// convection-dominated flow: on the Navier–Stokes MMS at ν = 0.01 both stop converging
-/// (no 1e-10 in 200 iterations, at the first ν = 0.01 Newton steps), W(2,2) from level 5,
-/// W(1,1) from level 6 (W(2,2) with double-precision levels too), where the V(2,2) `mg`
-/// takes 13–14 per Newton step up to level 6 (`eulerfsi scaling-cell --problem mms-ns
-/// --solver … --level L`), likely because a W-cycle applies the corrections of the coarse
-/// levels, whose Galerkin convection is the least resolved, more often (2^l times on level
-/// l; not measured further).
+/// `mg-w1` the cheaper one for smooth problems on regular meshes. Coarsened to 16 cells,
+/// neither W-cycle converged on the Navier–Stokes MMS at ν = 0.01 (no 1e-10 in 200
+/// iterations), W(2,2) from level 5, W(1,1) from level 6: a W-cycle applies the corrections
+/// of the coarsest levels, whose Galerkin convection is the least resolved, 2^l times. With
+/// the coarsest level at 256 cells ([`MultigridSettings::coarsest_cells`]) both converge
+/// there (`eulerfsi scaling-cell --problem mms-ns --solver mg-w|mg-w1 --level 5|6`: 6.6, 6.0
+/// and 8.8, 8.2 FGMRES iterations per Newton step), the V(2,2) `mg` in 6.6–7.8 up to
+/// level 8.
 pub const NAMES: [&str; 4] = ["mg", "mg-w", "mg-w1", "mg-cycles"];
 
 /// The settings a multigrid solver name stands for ([`NAMES`]).
@@ -1356,6 +1369,17 @@ mod tests {
         (dofs, jac, r.iter().map(|v| -v).collect())
     }
 
+    /// The multigrid `name` coarsened down to 16 cells (the unit square's level 2), not to
+    /// the default's 256: the hierarchy of a level-5 problem then has four levels, as deep
+    /// as the default's at level 7, at a size the tests can afford.
+    fn deep(name: &str, dofs: &DofMap) -> Box<dyn LinearSolver> {
+        let settings = MultigridSettings {
+            coarsest_cells: 16,
+            ..settings_by_name(name).expect("a multigrid name")
+        };
+        Box::new(Multigrid::new(dofs, settings))
+    }
+
     fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
         let d: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum();
         let n: f64 = b.iter().map(|y| y * y).sum();
@@ -1380,7 +1404,7 @@ mod tests {
             lu.factor(&jac).unwrap();
             let mut direct = b.clone();
             lu.solve_in_place(&mut direct).unwrap();
-            let mut mg = crate::discretisation::linear_solver(name, &dofs).unwrap();
+            let mut mg = deep(name, &dofs);
             mg.factor(&jac).unwrap();
             let mut x = b.clone();
             mg.solve_in_place(&mut x).unwrap();
@@ -1388,7 +1412,7 @@ mod tests {
             assert!(d < 1e-8, "level {level}: |x − x_LU|/|x_LU| = {d:e}");
             counts.push(mg.iterations());
             // the V-cycle beside it, for the message
-            let mut v = crate::discretisation::linear_solver("mg", &dofs).unwrap();
+            let mut v = deep("mg", &dofs);
             v.factor(&jac).unwrap();
             let mut xv = b.clone();
             v.solve_in_place(&mut xv).unwrap();
@@ -1423,7 +1447,11 @@ mod tests {
         };
         let solve = |name: &str| {
             let (disc, mut x) = problem.discretise(&mesh).unwrap();
-            let mut solver = crate::discretisation::linear_solver(name, disc.dofs()).unwrap();
+            let mut solver = if NAMES.contains(&name) {
+                deep(name, disc.dofs())
+            } else {
+                crate::discretisation::linear_solver(name, disc.dofs()).unwrap()
+            };
             let rep = problem.solve_on(&disc, &mut x, solver.as_mut()).unwrap();
             (x, rep)
         };
@@ -1454,12 +1482,12 @@ mod tests {
             pattern: jac_ns.pattern.clone(),
             values: jac_stokes.values.clone(),
         };
-        let mut kept = crate::discretisation::linear_solver("mg-w", &dofs).unwrap();
+        let mut kept = deep("mg-w", &dofs);
         kept.factor(&jac_ns).unwrap();
         kept.factor(&next).unwrap();
         let mut x = b.clone();
         kept.solve_in_place(&mut x).unwrap();
-        let mut fresh = crate::discretisation::linear_solver("mg-w", &dofs).unwrap();
+        let mut fresh = deep("mg-w", &dofs);
         fresh.factor(&next).unwrap();
         let mut y = b.clone();
         fresh.solve_in_place(&mut y).unwrap();
@@ -1542,7 +1570,7 @@ mod tests {
                 },
             };
             let (disc, mut x) = problem.discretise(&mesh).unwrap();
-            let mut mg = crate::discretisation::linear_solver("mg-w", disc.dofs()).unwrap();
+            let mut mg = deep("mg-w", disc.dofs());
             let rep = problem.solve_on(&disc, &mut x, mg.as_mut()).unwrap();
             (x, rep)
         };
@@ -1566,7 +1594,7 @@ mod tests {
             lu.factor(&jac).unwrap();
             let mut direct = b.clone();
             lu.solve_in_place(&mut direct).unwrap();
-            let mut mg = crate::discretisation::linear_solver("mg", &dofs).unwrap();
+            let mut mg = deep("mg", &dofs);
             // twice: the second factorisation reuses the coarse patterns
             for _ in 0..2 {
                 mg.factor(&jac).unwrap();
@@ -1591,6 +1619,7 @@ mod tests {
                 MultigridSettings {
                     mode: MgMode::Cycles,
                     rel_tol: 1e-8,
+                    coarsest_cells: 16,
                     ..MultigridSettings::default()
                 },
             );
