@@ -578,27 +578,43 @@ struct LevelOperator {
     source: Vec<u32>,
 }
 
-/// CSC → CSR with the values rounded to single precision: the level matrices the cycle
-/// streams ([`LevelOperator::a`]), built straight from the CSC so that no double-precision
-/// copy of the (largest, finest) matrix is made only to be rounded.
+/// CSC → CSR with the values rounded to single precision and the stored zeros left out: the
+/// level matrices the cycle streams ([`LevelOperator::a`]), built straight from the CSC so
+/// that no double-precision copy of the (largest, finest) matrix is made only to be rounded.
+///
+/// The assembled pattern is that of the Navier–Stokes Jacobian, whatever the kernel: for
+/// Stokes (and wherever the convection's Newton term vanishes) the u₁–u₂ blocks are stored
+/// zeros, two fifths of a velocity row, and so are the P1disc–P1disc blocks; their Galerkin
+/// products are exactly zero again. A Vanka sweep streams every velocity row about 2.25
+/// times (once per cell of its node), and it is bound by memory traffic, so skipping them is
+/// most of the saving. W(1,1) on the Stokes Jacobian (`examples/multigrid.rs --gamma 2
+/// --smooth 1`, one thread), setup and solve with the zeros and without: level 7 0.52 and
+/// 1.41 s against 0.41 and 1.08 s, level 8 2.09 and 5.73 s against 1.74 and 4.53 s, the same
+/// 10 iterations.
 fn to_csr_single(a: &CscMatrix) -> (Csr<f32>, Vec<u32>) {
     let n = a.n();
     let (cp, ri) = (a.pattern.col_ptr(), a.pattern.row_idx());
     let mut ptr = vec![0usize; n + 1];
-    for &i in ri {
-        ptr[i + 1] += 1;
+    for (&i, &v) in ri.iter().zip(&a.values) {
+        if v != 0.0 {
+            ptr[i + 1] += 1;
+        }
     }
     for i in 0..n {
         ptr[i + 1] += ptr[i];
     }
+    let nnz = ptr[n];
     let mut next = ptr.clone();
     assert!(u32::try_from(n).is_ok(), "{n} columns");
     assert!(u32::try_from(ri.len()).is_ok(), "{} entries", ri.len());
-    let mut idx = vec![0u32; ri.len()];
-    let mut val = vec![0.0f32; ri.len()];
-    let mut source = vec![0u32; ri.len()];
+    let mut idx = vec![0u32; nnz];
+    let mut val = vec![0.0f32; nnz];
+    let mut source = vec![0u32; nnz];
     for j in 0..n {
         for k in cp[j]..cp[j + 1] {
+            if a.values[k] == 0.0 {
+                continue;
+            }
             let i = ri[k];
             idx[next[i]] = j as u32;
             val[next[i]] = a.values[k] as f32;
@@ -615,11 +631,24 @@ fn to_csr_single(a: &CscMatrix) -> (Csr<f32>, Vec<u32>) {
     (csr, source)
 }
 
-/// The values of `a` (same pattern as the one `csr` was built from) into `csr`, rounded.
-fn refill_single(csr: &mut Csr<f32>, source: &[u32], a: &CscMatrix) {
+/// The values of `a` (same pattern as the one `csr` was built from) into `csr`, rounded;
+/// `false`, with `csr` unchanged, when `a` has a nonzero where the old matrix had a stored
+/// zero that [`to_csr_single`] left out (a Newton term that was zero at the last iterate),
+/// so that the caller builds it afresh.
+fn refill_single(csr: &mut Csr<f32>, source: &[u32], a: &CscMatrix) -> bool {
+    // every nonzero of `a` is among the kept entries iff as many of those are nonzero
+    let nonzero = a.values.iter().filter(|v| **v != 0.0).count();
+    let kept_nonzero = source
+        .iter()
+        .filter(|&&k| a.values[k as usize] != 0.0)
+        .count();
+    if nonzero != kept_nonzero {
+        return false;
+    }
     for (v, &k) in csr.val.iter_mut().zip(source) {
         *v = a.values[k as usize] as f32;
     }
+    true
 }
 
 /// Rows that are identity rows (constraints): diagonal 1, every other entry 0, read off the
@@ -1038,11 +1067,18 @@ impl LinearSolver for Multigrid {
         let old_fine = self.fine.take();
         let mut level_operator = |l: usize, m: &CscMatrix, constrained: Vec<bool>| {
             let (a, source, mut local_inv) = match old.next() {
-                Some(mut op) if Arc::ptr_eq(&op.pattern, &m.pattern) => {
-                    refill_single(&mut op.a, &op.source, m);
-                    (op.a, op.source, op.local_inv)
+                Some(mut op) => {
+                    if Arc::ptr_eq(&op.pattern, &m.pattern)
+                        && refill_single(&mut op.a, &op.source, m)
+                    {
+                        (op.a, op.source, op.local_inv)
+                    } else {
+                        let (a, source) = to_csr_single(m);
+                        // the inverses' buffer serves whatever the matrix' structure
+                        (a, source, op.local_inv)
+                    }
                 }
-                _ => {
+                None => {
                     let (a, source) = to_csr_single(m);
                     (a, source, Vec::new())
                 }
@@ -1471,28 +1507,42 @@ mod tests {
     }
 
     /// A setup on a matrix with the kept pattern (the same `Arc`: the next Newton step's
-    /// Jacobian) refills the kept level matrices and inverses in place; the solve is the one
-    /// a fresh multigrid gives, to the last bit.
+    /// Jacobian) refills the kept level matrices and inverses in place and solves as a fresh
+    /// multigrid does. Stokes values after Navier–Stokes ones are refilled (their stored
+    /// zeros kept: the same solution up to the summation order); Navier–Stokes values after
+    /// Stokes ones have nonzeros where the single-precision copies left zeros out, so those
+    /// are rebuilt, and the solution is the fresh one to the last bit.
     #[test]
     fn a_new_matrix_on_the_kept_pattern_gives_the_fresh_setups_solution() {
-        let (dofs, jac_ns, _) = system(4, true, false);
-        let (_, jac_stokes, b) = system(4, false, false);
+        let (dofs, jac_ns, b_ns) = system(4, true, false);
+        let (_, jac_stokes, b_stokes) = system(4, false, false);
         assert_eq!(jac_ns.pattern.row_idx(), jac_stokes.pattern.row_idx());
-        let next = CscMatrix {
+        let on_kept = |values: &[f64]| CscMatrix {
             pattern: jac_ns.pattern.clone(),
-            values: jac_stokes.values.clone(),
+            values: values.to_vec(),
         };
-        let mut kept = deep("mg-w", &dofs);
-        kept.factor(&jac_ns).unwrap();
-        kept.factor(&next).unwrap();
-        let mut x = b.clone();
-        kept.solve_in_place(&mut x).unwrap();
-        let mut fresh = deep("mg-w", &dofs);
-        fresh.factor(&next).unwrap();
-        let mut y = b.clone();
-        fresh.solve_in_place(&mut y).unwrap();
-        assert_eq!(kept.iterations(), fresh.iterations());
-        assert!(x == y, "|x − y|/|y| = {:e}", rel_diff(&x, &y));
+        let solve = |mg: &mut Box<dyn LinearSolver>, a: &CscMatrix, b: &[f64]| {
+            mg.factor(a).unwrap();
+            let mut x = b.to_vec();
+            mg.solve_in_place(&mut x).unwrap();
+            (x, mg.iterations())
+        };
+        for (first, then, b, bitwise) in [
+            (&jac_ns, on_kept(&jac_stokes.values), &b_stokes, false),
+            (&on_kept(&jac_stokes.values), jac_ns.clone(), &b_ns, true),
+        ] {
+            let mut kept = deep("mg-w", &dofs);
+            kept.factor(first).unwrap();
+            let (x, it) = solve(&mut kept, &then, b);
+            let (y, it_fresh) = solve(&mut deep("mg-w", &dofs), &then, b);
+            assert_eq!(it, it_fresh);
+            let d = rel_diff(&x, &y);
+            if bitwise {
+                assert!(x == y, "rebuilt: |x − y|/|y| = {d:e}");
+            } else {
+                assert!(d < 1e-13, "refilled: |x − y|/|y| = {d:e}");
+            }
+        }
     }
 
     /// `prolongate` carries a function of the coarse mesh's Q2/P1disc space to the once
