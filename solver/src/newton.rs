@@ -272,13 +272,7 @@ impl JacobianCache {
         solver: &mut dyn LinearSolver,
         v: &mut [f64],
     ) -> Result<(), LinearSolverError> {
-        let Some(s) = &self.scaling else {
-            return solver.solve_in_place(v);
-        };
-        v.iter_mut().zip(&s.rhs).for_each(|(x, d)| *x *= d);
-        solver.solve_in_place(v)?;
-        v.iter_mut().zip(&s.solution).for_each(|(x, d)| *x *= d);
-        Ok(())
+        self.under_scaling(v, |v| solver.solve_in_place(v))
     }
     /// [`LinearSolver::precondition`] with the kept factorisation, under the scalings:
     /// v ← D_c⁻¹ M⁻¹ D_r⁻¹ v.
@@ -287,11 +281,19 @@ impl JacobianCache {
         solver: &mut dyn LinearSolver,
         v: &mut [f64],
     ) -> Result<(), LinearSolverError> {
+        self.under_scaling(v, |v| solver.precondition(v))
+    }
+    /// v ← D_c⁻¹ apply(D_r⁻¹ v), or apply(v) without scalings.
+    fn under_scaling(
+        &self,
+        v: &mut [f64],
+        apply: impl FnOnce(&mut [f64]) -> Result<(), LinearSolverError>,
+    ) -> Result<(), LinearSolverError> {
         let Some(s) = &self.scaling else {
-            return solver.precondition(v);
+            return apply(v);
         };
         v.iter_mut().zip(&s.rhs).for_each(|(x, d)| *x *= d);
-        solver.precondition(v)?;
+        apply(v)?;
         v.iter_mut().zip(&s.solution).for_each(|(x, d)| *x *= d);
         Ok(())
     }
@@ -589,8 +591,8 @@ pub fn solve_with_cache(
                 let mut jd = vec![0.0; n];
                 jac.mul_vec(&delta, &mut jd);
                 system.project_constrained(&mut jd);
-                let reached =
-                    norm(&jd.iter().zip(&r).map(|(a, b)| a + b).collect::<Vec<f64>>()) / res;
+                jd.iter_mut().zip(&r).for_each(|(a, b)| *a += b);
+                let reached = norm(&jd) / res;
                 previous = Some((res, reached));
                 if settings.verbose {
                     eprintln!(

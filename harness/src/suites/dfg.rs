@@ -14,6 +14,7 @@ use std::io;
 use std::path::Path;
 use std::time::Instant;
 
+use eulerfsi::discretisation::Discretisation;
 use eulerfsi::fem::coarse_meshes::DfgChannelMesh;
 use eulerfsi::fem::dofmap::Field;
 use eulerfsi::fem::probe;
@@ -21,7 +22,7 @@ use eulerfsi::flow::boundary::VelocityBc;
 use eulerfsi::flow::forces::force_coefficients;
 use eulerfsi::flow::navier_stokes::ViscousForm;
 use eulerfsi::flow::steady::SteadyFlow;
-use eulerfsi::newton::{Forcing, JacobianUpdate, NewtonSettings};
+use eulerfsi::newton::{Forcing, JacobianUpdate, NewtonReport, NewtonSettings};
 use serde::Serialize;
 use serde_json::{json, Map};
 
@@ -210,7 +211,7 @@ const COARSE_ABS_TOL: f64 = 1e-8;
 /// The forcing term of an iterative solver's Newton steps (the multigrid's; LU solves
 /// exactly): from a prolongated solution the first step is already in Newton's quadratic
 /// region and is asked for 1e-4, so that the finest mesh takes two steps, not three (level
-/// 4, W(2,2): 2 setups and 9 FGMRES iterations instead of 3 and 10).
+/// 4, W(2,2): 2 setups and 10 FGMRES iterations instead of 3 and 10).
 fn nested_forcing(prolongated: bool) -> Forcing {
     if prolongated {
         Forcing::EisenstatWalkerFrom(1e-4)
@@ -227,7 +228,6 @@ pub fn solve_level(level: usize, cfg: &Dfg1Config) -> Result<DfgValues, HarnessE
         .mesh
         .build()
         .map_err(|e| HarnessError::Other(format!("DFG coarse mesh: {e}")))?;
-    let mesh = coarse_mesh.refined(level);
     let mut problem = SteadyFlow {
         nu: NU,
         convection: true,
@@ -248,39 +248,36 @@ pub fn solve_level(level: usize, cfg: &Dfg1Config) -> Result<DfgValues, HarnessE
             ..NewtonSettings::default()
         },
     };
-    // nested iteration: Newton on each coarser mesh from the solution of the one before, the
-    // finest from the prolongated solution of the next coarser
-    let mut start: Option<(eulerfsi::discretisation::Discretisation, Vec<f64>)> = None;
+    // nested iteration: Newton on each level from the prolongated solution of the one
+    // below (the coarsest, or the only level without nesting, from zero but for the data)
     let first = if cfg.nested { 0 } else { level };
     let t_coarse = Instant::now();
-    for l in first..level {
+    let mut coarse_levels_s = 0.0;
+    let mut solved: Option<(Discretisation, Vec<f64>, NewtonReport)> = None;
+    for l in first..=level {
+        let finest = l == level;
+        if finest {
+            coarse_levels_s = t_coarse.elapsed().as_secs_f64();
+        }
         let (disc, x0) = problem.discretise(&coarse_mesh.refined(l))?;
-        let mut x = match &start {
-            Some((dc, xc)) => problem.prolongated_start(dc, xc, &disc).unwrap_or(x0),
-            None => x0,
-        };
+        let below = solved.take();
+        let start = below
+            .as_ref()
+            .and_then(|(dc, xc, _)| problem.prolongated_start(dc, xc, &disc));
+        // the level below is no longer needed once its solution is carried over
+        drop(below);
         problem.newton.forcing = nested_forcing(start.is_some());
         // a coarse level is the next one's start: its discretisation error (above 1e-6
         // relative in C_D below level 4) is what the finer Newton removes, so rounding-level
         // convergence there would be work for nothing
-        problem.newton.abs_tol = COARSE_ABS_TOL;
+        problem.newton.abs_tol = if finest { ABS_TOL } else { COARSE_ABS_TOL };
+        let mut x = start.unwrap_or(x0);
         let mut lin = make_solver(solver, &disc.assembler.dofs)?;
-        problem.solve_on(&disc, &mut x, lin.as_mut())?;
-        start = Some((disc, x));
+        let newton = problem.solve_on(&disc, &mut x, lin.as_mut())?;
+        solved = Some((disc, x, newton));
     }
-    let coarse_levels_s = t_coarse.elapsed().as_secs_f64();
-    let (disc, x0) = problem.discretise(&mesh)?;
-    let mut x = match &start {
-        Some((dc, xc)) => problem
-            .prolongated_start(dc, xc, &disc)
-            .ok_or_else(|| HarnessError::Other("nested iteration: no prolongation".into()))?,
-        None => x0,
-    };
-    problem.newton.forcing = nested_forcing(start.is_some());
-    problem.newton.abs_tol = ABS_TOL;
-    drop(start);
-    let mut lu = make_solver(solver, &disc.assembler.dofs)?;
-    let newton = problem.solve_on(&disc, &mut x, lu.as_mut())?;
+    let (disc, x, newton) = solved.expect("the finest level is solved");
+    let mesh = &disc.mesh;
     let asm = &disc.assembler;
     let dofs = &asm.dofs;
     // forces by the volume formulation
@@ -290,18 +287,18 @@ pub fn solve_level(level: usize, cfg: &Dfg1Config) -> Result<DfgValues, HarnessE
     let force = problem.force(&disc, &x, cyl);
     let [cd, cl] = force_coefficients(force, 1.0, 2.0 * U_MAX / 3.0, 0.1);
     let p = |pt| {
-        probe::evaluate(&mesh, dofs, &x, "p", pt)
+        probe::evaluate(mesh, dofs, &x, "p", pt)
             .ok_or_else(|| HarnessError::Other(format!("pressure probe {pt:?} outside the mesh")))
     };
     let p_probe = [p([0.15, 0.2])?, p([0.25, 0.2])?];
     let dp = p_probe[0] - p_probe[1];
     let jump = |pt| {
-        let v = pressure_per_cell(&mesh, dofs, &x, pt);
+        let v = pressure_per_cell(mesh, dofs, &x, pt);
         v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
             - v.iter().copied().fold(f64::INFINITY, f64::min)
     };
     let p_jump = [jump([0.15, 0.2]), jump([0.25, 0.2])];
-    let speed = sample_speed(&mesh, dofs, &x, SPEED_GRID);
+    let speed = sample_speed(mesh, dofs, &x, SPEED_GRID);
     Ok(DfgValues {
         ndof: dofs.n_dofs,
         cd,

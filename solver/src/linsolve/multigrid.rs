@@ -80,8 +80,8 @@ pub struct MultigridSettings {
     /// Newton step to 1e-8): 9.8, 10.8, 12.2 per step at levels 5–7 to 16 cells, 6.6, 6.8,
     /// 7.4, 7.8 at levels 5–8 to 256, in 0.6 of the time, and both W-cycles, which did not
     /// converge there at all, do (W(2,2) 6.6 and 6.0 at levels 5, 6). Stokes is indifferent
-    /// (W(1,1), levels 5–8: 10, 10, 10, 10 iterations either way, the coarse LU of 256 cells
-    /// costs milliseconds). Below 256 cells the multigrid is that LU.
+    /// (W(1,1), levels 5–8: 10, 10, 10, 10 iterations to 16 cells, 9, 10, 10, 10 to 256, the
+    /// same solve times within noise). Below 256 cells the multigrid is that LU.
     pub coarsest_cells: usize,
     /// Converged when ‖b − A x‖₂ ≤ `rel_tol` ‖b‖₂.
     pub rel_tol: f64,
@@ -256,6 +256,12 @@ struct LevelLayout {
 }
 
 impl LevelLayout {
+    /// The layout of a dof map's own numbering (the finest level of its hierarchy).
+    fn from_dofmap(dofs: &DofMap) -> Self {
+        let kinds: Vec<FieldKind> = dofs.fields.iter().map(|f| f.kind).collect();
+        Self::new(dofs.cell_q2_nodes.clone(), dofs.q2_coords.clone(), &kinds)
+    }
+
     fn new(cell_q2: Vec<[usize; 9]>, coords: Vec<[f64; 2]>, kinds: &[FieldKind]) -> Self {
         let n_q2 = coords.len();
         let nc = cell_q2.len();
@@ -491,9 +497,10 @@ pub fn prolongate(coarse: &DofMap, fine: &DofMap, xc: &[f64]) -> Option<Vec<f64>
     {
         return None;
     }
-    let layout =
-        |d: &DofMap| LevelLayout::new(d.cell_q2_nodes.clone(), d.q2_coords.clone(), &kinds(d));
-    let rows = prolongation_rows(&layout(fine), &layout(coarse));
+    let rows = prolongation_rows(
+        &LevelLayout::from_dofmap(fine),
+        &LevelLayout::from_dofmap(coarse),
+    );
     Some(
         rows.iter()
             .map(|r| r.iter().map(|&(j, w)| w * xc[j]).sum())
@@ -515,8 +522,8 @@ impl Hierarchy {
     /// Coarsens `dofs`' mesh while it has more than `coarsest_cells` cells and the children
     /// structure of `QuadMesh::refine` holds.
     pub fn from_dofmap(dofs: &DofMap, coarsest_cells: usize) -> Self {
-        let kinds: Vec<FieldKind> = dofs.fields.iter().map(|f| f.kind).collect();
-        let finest = LevelLayout::new(dofs.cell_q2_nodes.clone(), dofs.q2_coords.clone(), &kinds);
+        let finest = LevelLayout::from_dofmap(dofs);
+        let kinds: Vec<FieldKind> = finest.fields.iter().map(|&(k, _)| k).collect();
         debug_assert_eq!(finest.n_dofs, dofs.n_dofs);
         let mut levels = vec![finest];
         let (mut p, mut pt, mut sources) = (Vec::new(), Vec::new(), Vec::new());
@@ -571,9 +578,9 @@ struct LevelOperator {
     /// The CSC pattern `a` was built from, and for each entry of `a` its position in the CSC
     /// values: while a new matrix has the same pattern (`Arc` identity: every Newton step's
     /// Jacobian, and the Galerkin products of it) its values are gathered into `a` and the
-    /// inverses are overwritten in place. Transposing afresh and filling new buffers cost
-    /// a third of a level-4 DFG setup (0.19 s of the finest level's 0.43 s for the matrix
-    /// and the inverses), mostly in first touches of fresh pages.
+    /// inverses are overwritten in place. Transposing afresh took 0.19 s of a 1.12 s
+    /// level-4 DFG setup; with the refill and the kept buffers five setups took 5.6–6.8 s
+    /// instead of 6.7–8.5 s, with half the page faults (739k → 353k), alternating runs.
     pattern: Arc<SparsityPattern>,
     source: Vec<u32>,
 }
@@ -995,6 +1002,8 @@ pub struct Multigrid {
     pub last_history: Vec<f64>,
     /// [`LinearSolver::set_target_residual`].
     target_residual: Option<f64>,
+    /// The right-hand side of [`LinearSolver::precondition`]'s cycle.
+    cycle_rhs: Vec<f64>,
 }
 
 /// The smallest relative residual a solve is asked for, whatever the caller's target: about
@@ -1017,6 +1026,7 @@ impl Multigrid {
             last_iterations: 0,
             last_history: Vec::new(),
             target_residual: None,
+            cycle_rhs: Vec::new(),
         }
     }
 
@@ -1263,10 +1273,12 @@ impl LinearSolver for Multigrid {
         }
         self.work
             .resize(self.levels.hierarchy.n_levels(), CycleWork::default());
-        let b = v.to_vec();
+        // the cycle's right-hand side in a kept buffer: this runs once per FGMRES iteration
+        self.cycle_rhs.clear();
+        self.cycle_rhs.extend_from_slice(v);
         v.iter_mut().for_each(|e| *e = 0.0);
         self.levels
-            .cycle(&mut self.coarse_lu, &mut self.work, 0, v, &b)
+            .cycle(&mut self.coarse_lu, &mut self.work, 0, v, &self.cycle_rhs)
     }
 }
 
@@ -1280,8 +1292,34 @@ mod tests {
     use crate::flow::steady::SteadyFlow;
     use crate::newton::NewtonSettings;
 
+    /// The interpolant on `lay` of x²y² + xy (in Q2 on axis-parallel rectangles) in every Q2
+    /// field and of 0.3 − 1.2x + 0.7y (in P1disc) in every P1disc field.
+    fn interpolant(lay: &LevelLayout) -> Vec<f64> {
+        let q = |p: [f64; 2]| p[0] * p[0] * p[1] * p[1] + p[0] * p[1];
+        let lin = [0.3, -1.2, 0.7];
+        let mut v = vec![0.0; lay.n_dofs];
+        for &(kind, off) in &lay.fields {
+            match kind {
+                FieldKind::Q2 => {
+                    for (k, p) in lay.coords.iter().enumerate() {
+                        v[off + k] = q(*p);
+                    }
+                }
+                FieldKind::P1Disc => {
+                    for (c, g) in lay.cell_q2.iter().enumerate() {
+                        let xc = lay.coords[g[8]];
+                        v[off + 3 * c] = lin[0] + lin[1] * xc[0] + lin[2] * xc[1];
+                        v[off + 3 * c + 1] = lin[1];
+                        v[off + 3 * c + 2] = lin[2];
+                    }
+                }
+            }
+        }
+        v
+    }
+
     /// P maps the coarse interpolant of a function of the coarse space to its fine
-    /// interpolant: x²y² + xy is in Q2 on axis-parallel rectangles, a + bx + cy in P1disc.
+    /// interpolant.
     #[test]
     fn prolongation_interpolates_q2_and_p1disc_functions_exactly() {
         let mesh = QuadMesh::rectangle([0.0, 2.0], [-1.0, 0.5], 2, 3).refined(3);
@@ -1289,31 +1327,8 @@ mod tests {
         let h = Hierarchy::from_dofmap(&dofs, 6);
         // 6·64 cells → 6·16 → 6·4 → 6 cells
         assert_eq!(h.n_levels(), 4);
-        let q = |p: [f64; 2]| p[0] * p[0] * p[1] * p[1] + p[0] * p[1];
-        let lin = [0.3, -1.2, 0.7];
-        let values = |lay: &LevelLayout| {
-            let mut v = vec![0.0; lay.n_dofs];
-            for &(kind, off) in &lay.fields {
-                match kind {
-                    FieldKind::Q2 => {
-                        for (k, p) in lay.coords.iter().enumerate() {
-                            v[off + k] = q(*p);
-                        }
-                    }
-                    FieldKind::P1Disc => {
-                        for (c, g) in lay.cell_q2.iter().enumerate() {
-                            let xc = lay.coords[g[8]];
-                            v[off + 3 * c] = lin[0] + lin[1] * xc[0] + lin[2] * xc[1];
-                            v[off + 3 * c + 1] = lin[1];
-                            v[off + 3 * c + 2] = lin[2];
-                        }
-                    }
-                }
-            }
-            v
-        };
         for l in 0..h.n_levels() - 1 {
-            let (fine, coarse) = (values(&h.levels[l]), values(&h.levels[l + 1]));
+            let (fine, coarse) = (interpolant(&h.levels[l]), interpolant(&h.levels[l + 1]));
             let p = &h.p[l];
             for (i, want) in fine.iter().enumerate() {
                 let got: f64 = p.row(i).map(|(j, w)| w * coarse[j]).sum();
@@ -1556,36 +1571,9 @@ mod tests {
             DofMap::new(&mc, &FieldSet::flow()),
             DofMap::new(&mf, &FieldSet::flow()),
         );
-        let q = |p: [f64; 2]| p[0] * p[0] * p[1] * p[1] + p[0] * p[1];
-        let lin = [0.3, -1.2, 0.7];
-        let values = |d: &DofMap| {
-            let lay = LevelLayout::new(
-                d.cell_q2_nodes.clone(),
-                d.q2_coords.clone(),
-                &d.fields.iter().map(|f| f.kind).collect::<Vec<_>>(),
-            );
-            let mut v = vec![0.0; d.n_dofs];
-            for &(kind, off) in &lay.fields {
-                match kind {
-                    FieldKind::Q2 => {
-                        for (k, p) in lay.coords.iter().enumerate() {
-                            v[off + k] = q(*p);
-                        }
-                    }
-                    FieldKind::P1Disc => {
-                        for (c, g) in lay.cell_q2.iter().enumerate() {
-                            let xc = lay.coords[g[8]];
-                            v[off + 3 * c] = lin[0] + lin[1] * xc[0] + lin[2] * xc[1];
-                            v[off + 3 * c + 1] = lin[1];
-                            v[off + 3 * c + 2] = lin[2];
-                        }
-                    }
-                }
-            }
-            v
-        };
-        let got = prolongate(&dc, &df, &values(&dc)).expect("related meshes");
-        let want = values(&df);
+        let got = prolongate(&dc, &df, &interpolant(&LevelLayout::from_dofmap(&dc)))
+            .expect("related meshes");
+        let want = interpolant(&LevelLayout::from_dofmap(&df));
         let err = got
             .iter()
             .zip(&want)
