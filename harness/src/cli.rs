@@ -38,8 +38,9 @@ pub struct VerifyArgs {
     /// Timing repeats per level (median and spread are reported).
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
-    /// Linear solver: faer (nested dissection of the mesh), faer-colamd, faer-metis (METIS
-    /// on AᵀA), umfpack (with the feature), `+sc` for static condensation.
+    /// Linear solver: faer (nested dissection of the mesh), faer32 (the same in single
+    /// precision, for chord steps), faer-colamd, faer-metis (METIS on AᵀA), umfpack (with
+    /// the feature), `+sc` for static condensation.
     #[arg(long, default_value = "faer+sc")]
     pub solver: String,
     /// Gauss points per direction in assembly.
@@ -74,6 +75,10 @@ pub struct VerifyArgs {
     /// refactorisation. With `--jacobian-reuse ρ > 0` chord steps come first.
     #[arg(long)]
     pub krylov: Option<usize>,
+    /// dfg-2d2: Newton starts each step from the polynomial of this degree (0–3) through
+    /// the last states; default 1, the linear extrapolation.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(0..=3))]
+    pub extrapolate: Option<u8>,
     /// Elastic suites (area-table, shear-sweeps, rest-state): the fluid relaxation time of
     /// `blended`, a positive number or `none` (default: the suite's).
     #[arg(long)]
@@ -127,6 +132,7 @@ impl VerifyArgs {
             dts: self.dt.clone(),
             jacobian_reuse: self.jacobian_reuse,
             krylov: self.krylov,
+            extrapolation_degree: self.extrapolate.map(usize::from),
             elastic: self.elastic()?,
             dfg_mesh: self.dfg_mesh.clone(),
             nested: !self.no_nested,

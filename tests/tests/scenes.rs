@@ -125,6 +125,25 @@ fn bad_scene_files_name_the_file_and_the_key() {
     assert!(load(&with_param).is_ok());
 }
 
+/// `newton.extrapolate` takes a flag (true = the linear extrapolation) or the degree 0–3,
+/// and names the allowed values otherwise.
+#[test]
+fn newton_extrapolate_takes_a_flag_or_a_degree() {
+    let with = |v: &str| GOOD.replace("[time]", &format!("[newton]\nextrapolate = {v}\n[time]"));
+    for (v, degree) in [("true", 1), ("false", 0), ("0", 0), ("2", 2), ("3", 3)] {
+        let s = load(&with(v)).unwrap_or_else(|e| panic!("extrapolate = {v}: {e}"));
+        assert_eq!(s.file.newton.extrapolate, degree, "extrapolate = {v}");
+    }
+    for v in ["4", "-1", "\"quadratic\""] {
+        let e = error_of(&with(v));
+        assert!(
+            e.starts_with("scenes/x.toml: newton.extrapolate: ")
+                && e.ends_with("expected true, false or an extrapolation degree 0..=3"),
+            "extrapolate = {v}: {e}"
+        );
+    }
+}
+
 #[test]
 fn set_overrides_keys_and_names_bad_ones() {
     let s = resolve(

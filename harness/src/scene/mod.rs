@@ -72,7 +72,8 @@
 //!                                #   krylov (e.g. 20: FGMRES on the kept LU instead of refactorising,
 //!                                #   up to 20 iterations; with jacobian-reuse: chord steps first;
 //!                                #   default 0 = off), krylov-refresh (5: refactorise for the next
-//!                                #   step after an FGMRES solve of more iterations)
+//!                                #   step after an FGMRES solve of more iterations), extrapolate
+//!                                #   (true or 1–3: start from the polynomial through the last states)
 //!
 //! [output]
 //! every = 10                     # VTK every N steps, or dt = 0.1 (time between outputs)
@@ -569,10 +570,45 @@ pub struct NewtonTable {
     /// `krylov`. Where a factorisation costs tens of FGMRES iterations (the elastic scenes
     /// from level 5 on) a bound near `krylov` keeps it longer.
     pub krylov_refresh: Option<usize>,
-    /// Start each step's Newton from the linear extrapolation of the last two states (the
-    /// flow models; the last two sub-step states for Fractional-Step-θ).
-    #[serde(default)]
-    pub extrapolate: bool,
+    /// Start each step's Newton from the extrapolation of the last states (the flow models;
+    /// the last sub-step states for Fractional-Step-θ): `true` or 1 the linear one through
+    /// the last two, 2 and 3 the quadratic and cubic through the last three and four
+    /// (`TimeState::extrapolation_degree`), `false` or 0 none.
+    #[serde(default, deserialize_with = "extrapolation_degree")]
+    pub extrapolate: usize,
+}
+
+/// The highest degree `newton.extrapolate` accepts.
+pub const MAX_EXTRAPOLATION_DEGREE: usize = 3;
+
+/// `newton.extrapolate`: a flag (`true` = degree 1) or the degree itself.
+fn extrapolation_degree<'de, D: Deserializer<'de>>(d: D) -> Result<usize, D::Error> {
+    struct V;
+    impl serde::de::Visitor<'_> for V {
+        type Value = usize;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            write!(
+                f,
+                "true, false or an extrapolation degree 0..={MAX_EXTRAPOLATION_DEGREE}"
+            )
+        }
+        fn visit_bool<E: serde::de::Error>(self, v: bool) -> Result<usize, E> {
+            Ok(usize::from(v))
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<usize, E> {
+            match usize::try_from(v) {
+                Ok(d) if d <= MAX_EXTRAPOLATION_DEGREE => Ok(d),
+                _ => Err(E::invalid_value(serde::de::Unexpected::Signed(v), &self)),
+            }
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<usize, E> {
+            match usize::try_from(v) {
+                Ok(d) if d <= MAX_EXTRAPOLATION_DEGREE => Ok(d),
+                _ => Err(E::invalid_value(serde::de::Unexpected::Unsigned(v), &self)),
+            }
+        }
+    }
+    d.deserialize_any(V)
 }
 
 impl NewtonTable {
@@ -615,7 +651,7 @@ impl Default for NewtonTable {
             jacobian_reuse: 0.0,
             krylov: Self::default_krylov(),
             krylov_refresh: None,
-            extrapolate: false,
+            extrapolate: 0,
         }
     }
 }
@@ -1330,7 +1366,8 @@ fn compile(
         }
         Some(t) => Some(time_stepping(t, source)?),
     };
-    if file.newton.extrapolate && !matches!(physics.model, Model::NavierStokes | Model::Stokes) {
+    if file.newton.extrapolate > 0 && !matches!(physics.model, Model::NavierStokes | Model::Stokes)
+    {
         return Err(bad(
             "newton.extrapolate",
             format!(

@@ -1378,7 +1378,7 @@ fn run_flow(
         disc.dofs()
             .copy_fields_into(&x, state.disc.dofs(), &mut state.x);
     }
-    state.extrapolate = scene.file.newton.extrapolate;
+    state.extrapolation_degree = scene.file.newton.extrapolate;
     let diagnostics = |s: &eulerfsi::time::stepper::TimeState, o: &Outputs| {
         let force = |part: usize| {
             flow.force(s, part)

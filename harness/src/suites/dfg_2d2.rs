@@ -107,6 +107,9 @@ pub struct ShedConfig {
     pub verbose: bool,
     /// The coarse mesh (`--dfg-mesh`).
     pub mesh: DfgChannelMesh,
+    /// Newton starts each step from the polynomial of this degree through the last states
+    /// (`TimeState::extrapolation_degree`; `--extrapolate`). Default 1, the linear one.
+    pub extrapolation_degree: usize,
 }
 
 impl ShedConfig {
@@ -120,6 +123,7 @@ impl ShedConfig {
             jacobian: DEFAULT_JACOBIAN,
             verbose: false,
             mesh: DfgChannelMesh::default(),
+            extrapolation_degree: 1,
         }
     }
 }
@@ -334,7 +338,7 @@ pub fn solve_level_with(cfg: &ShedConfig, progress: &Progress) -> Result<ShedVal
     disc.dofs()
         .copy_fields_into(&x0, state.disc.dofs(), &mut state.x);
     drop(disc);
-    state.extrapolate = true;
+    state.extrapolation_degree = cfg.extrapolation_degree;
     let cyl = mesh
         .boundary_part("cylinder")
         .expect("the DFG mesh has a cylinder");
@@ -446,6 +450,7 @@ pub fn run(
     mesh: &DfgChannelMesh,
     solver: &str,
     jacobian: JacobianUpdate,
+    extrapolation_degree: usize,
     verbose: bool,
 ) -> Result<SuiteResult, HarnessError> {
     let refv = reference("dfg-2d2.json")?;
@@ -486,6 +491,7 @@ pub fn run(
             jacobian,
             verbose,
             mesh: mesh.clone(),
+            extrapolation_degree,
             ..ShedConfig::new(level, dt)
         };
         let v = solve_level_with(&cfg, &pb)?;
@@ -777,7 +783,8 @@ impl Suite for Dfg2d2 {
             o.dts.clone()
         };
         let mesh = o.dfg_mesh.clone().unwrap_or_default();
-        run(levels, &dts, &mesh, &o.solver, jacobian, o.verbose)
+        let degree = o.extrapolation_degree.unwrap_or(1);
+        run(levels, &dts, &mesh, &o.solver, jacobian, degree, o.verbose)
     }
     /// Judged where the finest level has a Δt → 0 value (several Δt): C_L,max against the
     /// converged 0.9866 (relative 1e-3; the 1996 interval lies above what our runs, an

@@ -95,6 +95,9 @@ pub struct SuiteOptions {
     /// Krylov acceleration of the DFG suites: FGMRES on the kept factorisation, at most this
     /// many iterations before a refactorisation (None or 0: none).
     pub krylov: Option<usize>,
+    /// dfg-2d2: the degree of the extrapolation Newton starts each step from (None: the
+    /// suite's, 1).
+    pub extrapolation_degree: Option<usize>,
     /// The elastic model's settings that differ from the cylinder-shear defaults.
     pub elastic: ElasticOptions,
     /// Coarse mesh of the DFG suites.
@@ -121,6 +124,7 @@ impl Default for SuiteOptions {
             dts: Vec::new(),
             jacobian_reuse: None,
             krylov: None,
+            extrapolation_degree: None,
             elastic: ElasticOptions::default(),
             dfg_mesh: None,
             nested: true,

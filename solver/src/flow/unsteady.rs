@@ -268,6 +268,47 @@ mod tests {
         assert!(unscaled > 0.1 * scale, "{unscaled:e}");
     }
 
+    /// Newton's start from the extrapolation of the last states (`extrapolation_degree`):
+    /// Crank–Nicolson steps of the cavity with chord steps need fewer Newton iterations the
+    /// higher the degree (each degree gains an order of k in the start's error; 47, 42, 36,
+    /// 36 for degrees 0–3: the counts are whole iterations, so the last gain can fall
+    /// below one) and reach the same solution.
+    #[test]
+    fn higher_degree_extrapolation_saves_newton_iterations() {
+        let mesh = QuadMesh::unit_square(3);
+        let mut flow = cavity_flow(
+            &mesh,
+            JacobianUpdate::WhileContracting { contraction: 0.5 },
+            true,
+        );
+        flow.scheme = TimeScheme::CrankNicolson;
+        let run = |degree: usize| {
+            let mut state = flow.start(&mesh, &|_| [0.0, 0.0], 0.0).unwrap();
+            state.extrapolation_degree = degree;
+            let mut lu = crate::discretisation::linear_solver("faer+sc", state.dofs()).unwrap();
+            for _ in 0..12 {
+                flow.step(&mut state, 0.01, lu.as_mut()).unwrap();
+            }
+            (state.x, state.stats.newton_iterations)
+        };
+        let runs: Vec<_> = (0..=3).map(run).collect();
+        let its: Vec<usize> = runs.iter().map(|r| r.1).collect();
+        assert!(
+            its[1] < its[0] && its[2] < its[1] && its[3] <= its[2],
+            "Newton iterations with degree 0, 1, 2, 3: {its:?}"
+        );
+        let scale = runs[0].0.iter().map(|a| a.abs()).fold(0.0, f64::max);
+        for (degree, (x, _)) in runs.iter().enumerate().skip(1) {
+            let diff = runs[0]
+                .0
+                .iter()
+                .zip(x)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(diff <= 1e-8 * scale, "degree {degree}: max |Δx| = {diff:e}");
+        }
+    }
+
     #[test]
     fn fractional_step_substeps_share_one_factorisation() {
         let (exact, f_exact, _) = cavity(JacobianUpdate::EveryStep);

@@ -27,6 +27,15 @@
 //! factorisation one probe solve with a ones vector is run and a non-finite result is
 //! reported as [`LinearSolverError::Singular`]; `solve_in_place` checks its result the same
 //! way. Any panic inside faer is caught and reported as a back-end error.
+//!
+//! The factors can be kept in single precision ([`Precision::Single`], solver name
+//! `faer32`) for the chord steps of a time-dependent run, where the triangular solves are
+//! most of the time: on the dfg-2d2 suite at level 3 (Δt = 0.005, 1,010 steps, 6,647 chord
+//! iterations, 87 factorisations, run side by side with the double-precision factors) the
+//! solves took 203 s instead of 321 s, the factorisations 61 s instead of 92 s, the peak
+//! memory 0.91 instead of 1.31 GB, and C_D,max, C_L,max and St agreed to 5e-9. In single
+//! precision the probe detects exact zero pivots only (a pivot that is zero up to f32
+//! rounding gives an estimate of 1/ε₃₂ ≈ 1.7e7, where regular FEM matrices also are).
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::Arc;
@@ -39,6 +48,7 @@ use faer::sparse::linalg::cholesky::simplicial::EliminationTreeRef;
 use faer::sparse::linalg::lu::{simplicial, supernodal};
 use faer::sparse::linalg::{amd, colamd, qr, LuError, SymbolicSupernodalParams};
 use faer::sparse::{FaerError, SparseColMatRef, SymbolicSparseColMatRef};
+use faer::traits::ComplexField;
 use faer::{Conj, MatMut, Par, Spec};
 
 use super::node_ordering::{DofNodes, NodeGraph};
@@ -161,10 +171,33 @@ struct Symbolic {
     nnz_lu_bound: usize,
 }
 
-enum Numeric {
+/// The numeric factors in the working precision `T`.
+enum Factors<T> {
     None,
-    Simplicial(simplicial::SimplicialLu<usize, f64>),
-    Supernodal(supernodal::SupernodalLu<usize, f64>),
+    Simplicial(simplicial::SimplicialLu<usize, T>),
+    Supernodal(supernodal::SupernodalLu<usize, T>),
+}
+
+type Numeric = Factors<f64>;
+
+/// The precision the factors are computed and stored in.
+///
+/// `Single`: A is rounded to f32, factored and solved in f32, the right-hand side and the
+/// solution stay f64 at the interface. Half the bytes per factor entry and twice the SIMD
+/// width: the triangular solves (memory bound) and the dense supernode kernels ran 1.6× and
+/// 1.5× faster on the dfg-2d2 level-3 matrices (module docs), in 0.7× the memory. The
+/// solution is then only an approximate inverse, ‖x − A⁻¹b‖ ≲ κ(A)·ε₃₂·‖x‖ up to the
+/// growth factor (ε₃₂ = 6e-8; Higham 2002, ch. 9), so it is meant for an outer iteration
+/// that computes its residuals in f64: the chord steps of Newton (a stale Jacobian is
+/// already an approximate one) and FGMRES on a kept factorisation. That is mixed-precision
+/// iterative refinement (Moler 1967; Higham 2002, ch. 12; Langou et al. 2006, "Exploiting
+/// the performance of 32 bit floating point arithmetic"). It does not pay where the outer
+/// iteration is sensitive to the preconditioner's quality: on the elastic cylinder-shear
+/// scene with Krylov acceleration it made FGMRES refactorise 8× as often.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Precision {
+    Double,
+    Single,
 }
 
 /// Sparse LU from faer, on [`crate::threads::count`] threads when built (one by default;
@@ -177,7 +210,12 @@ pub struct FaerLu {
     /// Test hook: force the supernodal (`Some(true)`) or simplicial variant.
     force_supernodal: Option<bool>,
     symbolic: Option<Symbolic>,
+    precision: Precision,
     numeric: Numeric,
+    numeric32: Factors<f32>,
+    values32: Vec<f32>,
+    at_values32: Vec<f32>,
+    rhs32: Vec<f32>,
     factored: bool,
     row_perm: Vec<usize>,
     row_perm_inv: Vec<usize>,
@@ -213,7 +251,12 @@ impl FaerLu {
             relax: None,
             force_supernodal: None,
             symbolic: None,
+            precision: Precision::Double,
             numeric: Numeric::None,
+            numeric32: Factors::None,
+            values32: Vec::new(),
+            at_values32: Vec::new(),
+            rhs32: Vec::new(),
             factored: false,
             row_perm: Vec::new(),
             row_perm_inv: Vec::new(),
@@ -234,6 +277,20 @@ impl FaerLu {
             Par::rayon(threads)
         };
         self
+    }
+
+    /// Factors in `precision` ([`Precision::Single`]: f32 factors for an outer iteration
+    /// in f64).
+    pub fn with_precision(mut self, precision: Precision) -> Self {
+        self.precision = precision;
+        self.numeric = Factors::None;
+        self.numeric32 = Factors::None;
+        self.factored = false;
+        self
+    }
+
+    pub fn precision(&self) -> Precision {
+        self.precision
     }
 
     /// Disables the probe solve after each factorisation (see the module docs). Singular
@@ -273,8 +330,9 @@ impl FaerLu {
             n: s.pattern.n(),
             nnz_a: s.pattern.nnz(),
             supernodal: matches!(s.kind, SymbolicKind::Supernodal(_)),
-            n_supernodes: match &self.numeric {
-                Numeric::Supernodal(lu) if self.factored => lu.n_supernodes(),
+            n_supernodes: match (&self.numeric, &self.numeric32) {
+                (Factors::Supernodal(lu), _) if self.factored => lu.n_supernodes(),
+                (_, Factors::Supernodal(lu)) if self.factored => lu.n_supernodes(),
                 _ => 0,
             },
             nnz_lu_bound: s.nnz_lu_bound,
@@ -299,7 +357,8 @@ impl FaerLu {
     /// `None` for a supernodal factorisation: faer 0.24 gives the simplicial factors
     /// (`SimplicialLu::{l,u}_factor_unsorted`) but no accessor for the supernodal storage
     /// (`SupernodalLu` has only `nrows`, `ncols`, `n_supernodes` and the solves). The
-    /// symbolic bound [`FactorStats::nnz_lu_bound`] is there for both.
+    /// symbolic bound [`FactorStats::nnz_lu_bound`] is there for both. `None` also for
+    /// single-precision factors.
     pub fn factor_entries(&self) -> Option<(usize, usize)> {
         if !self.factored {
             return None;
@@ -507,105 +566,157 @@ impl FaerLu {
 
     fn numeric(&mut self, a: &CscMatrix) -> Result<(), LinearSolverError> {
         let sym = self.symbolic.as_ref().expect("symbolic analysis present");
-        let n = sym.pattern.n();
-        let pat = &sym.pattern;
-        let a_ref = SparseColMatRef::new(
-            SymbolicSparseColMatRef::new_checked(n, n, pat.col_ptr(), None, pat.row_idx()),
-            &a.values,
-        );
-        let col_perm = PermRef::new_checked(&sym.col_perm, &sym.col_perm_inv, n);
-        self.row_perm.resize(n, 0);
-        self.row_perm_inv.resize(n, 0);
-        let params: Spec<PartialPivLuParams, f64> = Default::default();
-        let (need, solve_need) = match &sym.kind {
-            SymbolicKind::Simplicial => (
-                simplicial::factorize_simplicial_numeric_lu_scratch::<usize, f64>(n, n),
-                simplicial::solve_in_place_scratch::<usize, f64>(n, 1, self.par),
+        let (rp, rpi) = (&mut self.row_perm, &mut self.row_perm_inv);
+        let (numeric_mem, solve_mem) = (&mut self.numeric_mem, &mut self.solve_mem);
+        match self.precision {
+            Precision::Double => numeric_factors(
+                sym,
+                &a.values,
+                &mut self.at_values,
+                &mut self.numeric,
+                (rp, rpi),
+                self.par,
+                (numeric_mem, solve_mem),
             ),
-            SymbolicKind::Supernodal(s) => (
-                supernodal::factorize_supernodal_numeric_lu_scratch::<usize, f64>(s, params),
-                supernodal::solve_in_place_scratch::<usize, f64>(n, 1, self.par),
-            ),
-        };
-        ensure_mem(&mut self.numeric_mem, need, n)?;
-        ensure_mem(&mut self.solve_mem, solve_need, n)?;
-        let stack = MemStack::new(&mut self.numeric_mem);
-        let par = self.par;
-        let result = match &sym.kind {
-            SymbolicKind::Simplicial => {
-                if !matches!(self.numeric, Numeric::Simplicial(_)) {
-                    self.numeric = Numeric::Simplicial(simplicial::SimplicialLu::new());
-                }
-                let Numeric::Simplicial(lu) = &mut self.numeric else {
-                    unreachable!()
-                };
-                let (rp, rpi) = (&mut self.row_perm, &mut self.row_perm_inv);
-                catch_unwind(AssertUnwindSafe(|| {
-                    simplicial::factorize_simplicial_numeric_lu(rp, rpi, lu, a_ref, col_perm, stack)
-                }))
+            Precision::Single => {
+                self.values32.clear();
+                self.values32.extend(a.values.iter().map(|&v| v as f32));
+                numeric_factors(
+                    sym,
+                    &self.values32,
+                    &mut self.at_values32,
+                    &mut self.numeric32,
+                    (rp, rpi),
+                    self.par,
+                    (numeric_mem, solve_mem),
+                )
             }
-            SymbolicKind::Supernodal(s) => {
-                if !matches!(self.numeric, Numeric::Supernodal(_)) {
-                    self.numeric = Numeric::Supernodal(supernodal::SupernodalLu::new());
-                }
-                let Numeric::Supernodal(lu) = &mut self.numeric else {
-                    unreachable!()
-                };
-                self.at_values.resize(sym.at_src.len(), 0.0);
-                for (v, &k) in self.at_values.iter_mut().zip(&sym.at_src) {
-                    *v = a.values[k];
-                }
-                let at_ref = SparseColMatRef::new(
-                    SymbolicSparseColMatRef::new_checked(
-                        n,
-                        n,
-                        &sym.at_col_ptr,
-                        None,
-                        &sym.at_row_idx,
-                    ),
-                    &self.at_values,
-                );
-                let (rp, rpi) = (&mut self.row_perm, &mut self.row_perm_inv);
-                catch_unwind(AssertUnwindSafe(|| {
-                    supernodal::factorize_supernodal_numeric_lu(
-                        rp, rpi, lu, a_ref, at_ref, col_perm, s, par, stack, params,
-                    )
-                }))
-            }
-        };
-        match result {
-            Err(_) => Err(backend(
-                "faer panicked during the numeric factorisation".into(),
-            )),
-            Ok(Err(LuError::SymbolicSingular { index })) => Err(LinearSolverError::Singular {
-                solver: NAME,
-                detail: format!("structurally rank deficient at pivot {index} of {n}"),
-            }),
-            Ok(Err(LuError::Generic(e))) => Err(faer_err(e, n)),
-            Ok(Ok(())) => Ok(()),
         }
     }
 
     /// Triangular solves with the current factors, no timing or checks.
     fn raw_solve(&mut self, rhs: &mut [f64]) -> Result<(), LinearSolverError> {
         let sym = self.symbolic.as_ref().expect("factored");
-        let n = sym.pattern.n();
-        let col_perm = PermRef::new_checked(&sym.col_perm, &sym.col_perm_inv, n);
-        let row_perm = PermRef::new_checked(&self.row_perm, &self.row_perm_inv, n);
-        let x = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        let perms = (sym, self.row_perm.as_slice(), self.row_perm_inv.as_slice());
         let stack = MemStack::new(&mut self.solve_mem);
-        let par = self.par;
-        let r = match &self.numeric {
-            Numeric::None => return Err(LinearSolverError::NotFactored { solver: NAME }),
-            Numeric::Simplicial(lu) => catch_unwind(AssertUnwindSafe(|| {
-                lu.solve_in_place_with_conj(row_perm, col_perm, Conj::No, x, par, stack)
-            })),
-            Numeric::Supernodal(lu) => catch_unwind(AssertUnwindSafe(|| {
-                lu.solve_in_place_with_conj(row_perm, col_perm, Conj::No, x, par, stack)
-            })),
-        };
-        r.map_err(|_| backend("faer panicked during the triangular solves".into()))
+        match self.precision {
+            Precision::Double => solve_factors(&self.numeric, perms, rhs, self.par, stack),
+            Precision::Single => {
+                self.rhs32.clear();
+                self.rhs32.extend(rhs.iter().map(|&v| v as f32));
+                solve_factors(&self.numeric32, perms, &mut self.rhs32, self.par, stack)?;
+                for (x, &y) in rhs.iter_mut().zip(&self.rhs32) {
+                    *x = y as f64;
+                }
+                Ok(())
+            }
+        }
     }
+}
+
+/// faer's numeric LU of the matrix with pattern `sym.pattern` and `values` (in the
+/// working precision `T`) into `factors`, with the row pivoting written to `perm`.
+fn numeric_factors<T: ComplexField + Copy>(
+    sym: &Symbolic,
+    values: &[T],
+    at_values: &mut Vec<T>,
+    factors: &mut Factors<T>,
+    perm: (&mut Vec<usize>, &mut Vec<usize>),
+    par: Par,
+    mem: (&mut MemBuffer, &mut MemBuffer),
+) -> Result<(), LinearSolverError> {
+    let n = sym.pattern.n();
+    let pat = &sym.pattern;
+    let a_ref = SparseColMatRef::new(
+        SymbolicSparseColMatRef::new_checked(n, n, pat.col_ptr(), None, pat.row_idx()),
+        values,
+    );
+    let col_perm = PermRef::new_checked(&sym.col_perm, &sym.col_perm_inv, n);
+    let (rp, rpi) = perm;
+    rp.resize(n, 0);
+    rpi.resize(n, 0);
+    let params: Spec<PartialPivLuParams, T> = Default::default();
+    let (need, solve_need) = match &sym.kind {
+        SymbolicKind::Simplicial => (
+            simplicial::factorize_simplicial_numeric_lu_scratch::<usize, T>(n, n),
+            simplicial::solve_in_place_scratch::<usize, T>(n, 1, par),
+        ),
+        SymbolicKind::Supernodal(s) => (
+            supernodal::factorize_supernodal_numeric_lu_scratch::<usize, T>(s, params),
+            supernodal::solve_in_place_scratch::<usize, T>(n, 1, par),
+        ),
+    };
+    let (numeric_mem, solve_mem) = mem;
+    ensure_mem(numeric_mem, need, n)?;
+    ensure_mem(solve_mem, solve_need, n)?;
+    let stack = MemStack::new(numeric_mem);
+    let result = match &sym.kind {
+        SymbolicKind::Simplicial => {
+            if !matches!(factors, Factors::Simplicial(_)) {
+                *factors = Factors::Simplicial(simplicial::SimplicialLu::new());
+            }
+            let Factors::Simplicial(lu) = factors else {
+                unreachable!()
+            };
+            catch_unwind(AssertUnwindSafe(|| {
+                simplicial::factorize_simplicial_numeric_lu(rp, rpi, lu, a_ref, col_perm, stack)
+            }))
+        }
+        SymbolicKind::Supernodal(s) => {
+            if !matches!(factors, Factors::Supernodal(_)) {
+                *factors = Factors::Supernodal(supernodal::SupernodalLu::new());
+            }
+            let Factors::Supernodal(lu) = factors else {
+                unreachable!()
+            };
+            at_values.clear();
+            at_values.extend(sym.at_src.iter().map(|&k| values[k]));
+            let at_ref = SparseColMatRef::new(
+                SymbolicSparseColMatRef::new_checked(n, n, &sym.at_col_ptr, None, &sym.at_row_idx),
+                at_values.as_slice(),
+            );
+            catch_unwind(AssertUnwindSafe(|| {
+                supernodal::factorize_supernodal_numeric_lu(
+                    rp, rpi, lu, a_ref, at_ref, col_perm, s, par, stack, params,
+                )
+            }))
+        }
+    };
+    match result {
+        Err(_) => Err(backend(
+            "faer panicked during the numeric factorisation".into(),
+        )),
+        Ok(Err(LuError::SymbolicSingular { index })) => Err(LinearSolverError::Singular {
+            solver: NAME,
+            detail: format!("structurally rank deficient at pivot {index} of {n}"),
+        }),
+        Ok(Err(LuError::Generic(e))) => Err(faer_err(e, n)),
+        Ok(Ok(())) => Ok(()),
+    }
+}
+
+/// The triangular solves with `factors` in place on `rhs`.
+fn solve_factors<T: ComplexField>(
+    factors: &Factors<T>,
+    (sym, row_perm, row_perm_inv): (&Symbolic, &[usize], &[usize]),
+    rhs: &mut [T],
+    par: Par,
+    stack: &mut MemStack,
+) -> Result<(), LinearSolverError> {
+    let n = sym.pattern.n();
+    let col_perm = PermRef::new_checked(&sym.col_perm, &sym.col_perm_inv, n);
+    let row_perm = PermRef::new_checked(row_perm, row_perm_inv, n);
+    let x = MatMut::from_column_major_slice_mut(rhs, n, 1);
+    let r = match factors {
+        Factors::None => return Err(LinearSolverError::NotFactored { solver: NAME }),
+        Factors::Simplicial(lu) => catch_unwind(AssertUnwindSafe(|| {
+            lu.solve_in_place_with_conj(row_perm, col_perm, Conj::No, x, par, stack)
+        })),
+        Factors::Supernodal(lu) => catch_unwind(AssertUnwindSafe(|| {
+            lu.solve_in_place_with_conj(row_perm, col_perm, Conj::No, x, par, stack)
+        })),
+    };
+    r.map_err(|_| backend("faer panicked during the triangular solves".into()))
 }
 
 impl Default for FaerLu {
@@ -616,7 +727,10 @@ impl Default for FaerLu {
 
 impl LinearSolver for FaerLu {
     fn name(&self) -> &'static str {
-        NAME
+        match self.precision {
+            Precision::Double => NAME,
+            Precision::Single => "faer32",
+        }
     }
 
     fn factor(&mut self, a: &CscMatrix) -> Result<(), LinearSolverError> {
@@ -877,6 +991,50 @@ pub(crate) mod tests {
                     check_against_dense(&a, &mut s, 1e-9);
                 }
             }
+        }
+    }
+
+    /// Single-precision factors: one solve is accurate to what f32 allows (κ·ε₃₂, far
+    /// above the double-precision residual), and refinement with f64 residuals,
+    /// x ← x + M⁻¹(b − A x), contracts by that much per step down to the double-precision
+    /// solution (Moler 1967), on both factorisation variants.
+    #[test]
+    fn single_precision_factors_refine_to_the_double_precision_solution() {
+        let a = q2p1_saddle_point(6, SaddleOptions::navier_stokes_jacobian());
+        let n = a.n();
+        let b = rhs(n);
+        let bn = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let xd = dense_solve(&a, &b);
+        for sn in [false, true] {
+            let mut s = FaerLu::new().with_precision(Precision::Single);
+            s.force_supernodal = Some(sn);
+            assert_eq!(s.name(), "faer32");
+            s.factor(&a).unwrap();
+            let mut x = b.clone();
+            s.solve_in_place(&mut x).unwrap();
+            let first = a.residual_norm(&x, &b) / bn;
+            assert!(
+                first > 1e-12 && first < 1e-3,
+                "supernodal {sn}: one f32 solve gives |r|/|b| = {first:e}"
+            );
+            let mut res = first;
+            for _ in 0..4 {
+                let mut r = vec![0.0; n];
+                a.mul_vec(&x, &mut r);
+                r.iter_mut().zip(&b).for_each(|(r, b)| *r = b - *r);
+                s.solve_in_place(&mut r).unwrap();
+                x.iter_mut().zip(&r).for_each(|(x, d)| *x += d);
+                let next = a.residual_norm(&x, &b) / bn;
+                assert!(
+                    next < 1e-2 * res || next < 1e-13,
+                    "supernodal {sn}: refinement {res:e} → {next:e}"
+                );
+                res = next;
+            }
+            assert!(
+                rel_diff(&x, &xd) < 1e-10,
+                "supernodal {sn}: refined solution"
+            );
         }
     }
 

@@ -86,7 +86,7 @@ pub trait LinearSolver: Send {
 /// [`solver_for_layout`], and the multigrid ([`multigrid::NAMES`]), which only
 /// `crate::discretisation::linear_solver` builds (it needs the mesh levels).
 pub fn available_solvers() -> Vec<&'static str> {
-    let mut v = vec!["faer", "faer-colamd", "faer-metis"];
+    let mut v = vec!["faer", "faer32", "faer-colamd", "faer-metis"];
     if cfg!(feature = "umfpack") {
         v.push("umfpack");
     }
@@ -126,6 +126,13 @@ fn back_end(
             Some(nodes) => faer_lu::FaerLu::for_layout(std::sync::Arc::new(nodes)),
             None => faer_lu::FaerLu::new(),
         })),
+        "faer32" => Ok(Box::new(
+            match nodes {
+                Some(nodes) => faer_lu::FaerLu::for_layout(std::sync::Arc::new(nodes)),
+                None => faer_lu::FaerLu::new(),
+            }
+            .with_precision(faer_lu::Precision::Single),
+        )),
         "faer-colamd" => Ok(Box::new(faer_lu::FaerLu::with_ordering(
             faer_lu::Ordering::Colamd,
         ))),

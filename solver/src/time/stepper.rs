@@ -87,13 +87,18 @@ pub struct TimeState {
     pub jacobian: JacobianCache,
     /// (kᵢ, θᵢ) of the operator the kept factorisation belongs to.
     operator: Option<(f64, f64)>,
-    /// Start Newton from the linear extrapolation xⁿ + (k/kₚ)(xⁿ − xⁿ⁻¹) of the last two
-    /// states instead of xⁿ (for Fractional-Step-θ the last two sub-step states, kₚ the last
-    /// sub-step): its error is O(k²) instead of O(k), which saves Newton iterations, most
-    /// with a reused Jacobian. Off by default.
-    pub extrapolate: bool,
+    /// Start Newton from the polynomial of this degree through the last degree + 1 states,
+    /// evaluated at the new time, instead of xⁿ (0, the default: off; 1: the linear
+    /// xⁿ + (k/kₚ)(xⁿ − xⁿ⁻¹); for Fractional-Step-θ the last sub-step states, at their
+    /// times): its error is O(k^(degree+1)) instead of O(k), which saves Newton
+    /// iterations, most with a reused Jacobian ([`extrapolation_weights`]). Before enough
+    /// states exist the degree is what they allow.
+    pub extrapolation_degree: usize,
     /// xⁿ⁻¹ and the step size that led from it to xⁿ, for the extrapolation.
     previous: Option<(Vec<f64>, f64)>,
+    /// xⁿ⁻², xⁿ⁻³, … (as many as the degree needs beyond `previous`), each with the step
+    /// size that led from it to the next.
+    earlier: Vec<(Vec<f64>, f64)>,
     pub last_substep: Option<LastSubstep>,
 }
 
@@ -108,8 +113,9 @@ impl TimeState {
             stats: SolveStats::default(),
             jacobian: JacobianCache::new(),
             operator: None,
-            extrapolate: false,
+            extrapolation_degree: 0,
             previous: None,
+            earlier: Vec::new(),
             last_substep: None,
         }
     }
@@ -130,6 +136,7 @@ impl TimeState {
             steps: self.steps,
             stats: self.stats,
             previous: self.previous.clone(),
+            earlier: self.earlier.clone(),
             last_substep: self.last_substep.clone(),
         }
     }
@@ -155,6 +162,7 @@ impl TimeState {
         self.steps = s.steps;
         self.stats = s.stats;
         self.previous = s.previous.clone();
+        self.earlier = s.earlier.clone();
         self.last_substep = s.last_substep.clone();
     }
 }
@@ -168,6 +176,9 @@ pub struct SavedTimeState {
     steps: usize,
     stats: SolveStats,
     previous: Option<(Vec<f64>, f64)>,
+    /// Absent in checkpoints written before the higher-degree extrapolation.
+    #[serde(default)]
+    earlier: Vec<(Vec<f64>, f64)>,
     last_substep: Option<LastSubstep>,
 }
 
@@ -283,11 +294,26 @@ pub fn step<P: ThetaProblem>(
         let old = state.time_state().x.clone();
         {
             let ts = state.time_state_mut();
-            if ts.extrapolate && problem.may_extrapolate() {
+            if ts.extrapolation_degree > 0 && problem.may_extrapolate() {
                 if let Some((prev, k_prev)) = &ts.previous {
-                    let s = ki / k_prev;
-                    for (x, p) in ts.x.iter_mut().zip(prev) {
-                        *x += s * (*x - p);
+                    // the past states at their times relative to tⁿ = 0
+                    let mut past = vec![(-k_prev, prev.as_slice())];
+                    let mut t = -k_prev;
+                    for (x, k) in ts.earlier.iter().take(ts.extrapolation_degree - 1) {
+                        t -= k;
+                        past.push((t, x.as_slice()));
+                    }
+                    let times: Vec<f64> = std::iter::once(0.0)
+                        .chain(past.iter().map(|p| p.0))
+                        .collect();
+                    let w = extrapolation_weights(&times, ki);
+                    for (i, x) in ts.x.iter_mut().enumerate() {
+                        *x = w[0] * *x
+                            + past
+                                .iter()
+                                .zip(&w[1..])
+                                .map(|(p, w)| w * p.1[i])
+                                .sum::<f64>();
                     }
                 }
             }
@@ -339,7 +365,13 @@ pub fn step<P: ThetaProblem>(
         let rep = result?;
         ts.disc.normalise_pressure(&mut ts.x);
         ts.stats.add(&rep);
-        ts.previous = ts.extrapolate.then(|| (old.clone(), ki));
+        if ts.extrapolation_degree > 0 {
+            if let Some(p) = ts.previous.take() {
+                ts.earlier.insert(0, p);
+                ts.earlier.truncate(ts.extrapolation_degree - 1);
+            }
+            ts.previous = Some((old.clone(), ki));
+        }
         problem.after_substep(state, &old, ki, theta)?;
         let ts = state.time_state_mut();
         ts.t = t_new;
@@ -359,6 +391,21 @@ pub fn step<P: ThetaProblem>(
 /// (the same kθ, [`crate::newton::OperatorScaling`]).
 fn same_up_to_scaling(k_f: f64, theta_f: f64, k: f64, theta: f64) -> bool {
     (k_f * theta_f - k * theta).abs() <= 1e-12 * (k * theta).abs()
+}
+
+/// The weights of the Lagrange extrapolation from the states at `times` (distinct) to
+/// time `t`: the polynomial of degree `times.len() − 1` through (tⱼ, xⱼ) is Σⱼ wⱼ xⱼ at
+/// t, wⱼ = Πᵢ≠ⱼ (t − tᵢ)/(tⱼ − tᵢ). For equal steps k and t = k: 2, −1 (linear); 3, −3, 1
+/// (quadratic); 4, −6, 4, −1 (cubic).
+pub fn extrapolation_weights(times: &[f64], t: f64) -> Vec<f64> {
+    (0..times.len())
+        .map(|j| {
+            (0..times.len())
+                .filter(|&i| i != j)
+                .map(|i| (t - times[i]) / (times[j] - times[i]))
+                .product()
+        })
+        .collect()
 }
 
 /// One θ sub-step as a nonlinear system: the kernel reads the state before the step from
@@ -385,5 +432,41 @@ impl NonlinearSystem for StepSystem<'_> {
     }
     fn project_constrained(&self, v: &mut [f64]) {
         self.asm.zero_constrained(v);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::extrapolation_weights;
+
+    #[test]
+    fn extrapolation_weights_reproduce_polynomials_of_their_degree() {
+        // equal steps k = 1 to t = 1: the weights of the doc comment
+        let equal = [
+            (vec![0.0, -1.0], vec![2.0, -1.0]),
+            (vec![0.0, -1.0, -2.0], vec![3.0, -3.0, 1.0]),
+            (vec![0.0, -1.0, -2.0, -3.0], vec![4.0, -6.0, 4.0, -1.0]),
+        ];
+        for (times, expected) in equal {
+            let w = extrapolation_weights(&times, 1.0);
+            for (a, b) in w.iter().zip(&expected) {
+                assert!((a - b).abs() < 1e-14, "{times:?}: {w:?}");
+            }
+        }
+        // uneven steps (Fractional-Step-θ sub-steps): exact for every polynomial of degree
+        // ≤ d through d + 1 points, one degree higher is not reproduced
+        let times = [0.0, -0.29, -0.71, -1.0];
+        let t = 0.29;
+        let w = extrapolation_weights(&times, t);
+        for degree in 0..=4 {
+            let p = |s: f64| (1.0 + s).powi(degree) + 0.5 * s;
+            let value: f64 = times.iter().zip(&w).map(|(s, w)| w * p(*s)).sum();
+            let err = (value - p(t)).abs();
+            if degree <= 3 {
+                assert!(err < 1e-13, "degree {degree}: {err:e}");
+            } else {
+                assert!(err > 1e-6, "degree {degree} reproduced: {err:e}");
+            }
+        }
     }
 }
