@@ -39,8 +39,9 @@ pub struct VerifyArgs {
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
     /// Linear solver: faer (nested dissection of the mesh), faer32 (the same in single
-    /// precision, for chord steps), faer-colamd, faer-metis (METIS on AᵀA), umfpack (with
-    /// the feature), `+sc` for static condensation.
+    /// precision, for chord steps: dfg-2d1, dfg-2d2; not for one-solve problems such as
+    /// steady Stokes), faer-colamd, faer-metis (METIS on AᵀA), umfpack (with the feature),
+    /// `+sc` for static condensation.
     #[arg(long, default_value = "faer+sc")]
     pub solver: String,
     /// Gauss points per direction in assembly.
@@ -77,8 +78,8 @@ pub struct VerifyArgs {
     pub krylov: Option<usize>,
     /// dfg-2d2: Newton starts each step from the polynomial of this degree (0–3) through
     /// the last states; default 1, the linear extrapolation.
-    #[arg(long, value_parser = clap::value_parser!(u8).range(0..=3))]
-    pub extrapolate: Option<u8>,
+    #[arg(long)]
+    pub extrapolate: Option<usize>,
     /// Elastic suites (area-table, shear-sweeps, rest-state): the fluid relaxation time of
     /// `blended`, a positive number or `none` (default: the suite's).
     #[arg(long)]
@@ -132,7 +133,7 @@ impl VerifyArgs {
             dts: self.dt.clone(),
             jacobian_reuse: self.jacobian_reuse,
             krylov: self.krylov,
-            extrapolation_degree: self.extrapolate.map(usize::from),
+            extrapolation_degree: self.extrapolate,
             elastic: self.elastic()?,
             dfg_mesh: self.dfg_mesh.clone(),
             nested: !self.no_nested,
@@ -248,6 +249,17 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
     if !suite.takes_mesh_options() && (!args.mesh.is_empty() || !args.pressure_basis.is_empty()) {
         return Err(format!(
             "--mesh and --pressure-basis apply to mms-stokes and mms-ns only, not to `{}`",
+            args.suite
+        )
+        .into());
+    }
+    let max = crate::scene::MAX_EXTRAPOLATION_DEGREE;
+    if let Some(d) = args.extrapolate.filter(|&d| d > max) {
+        return Err(format!("--extrapolate: the degree must be in 0..={max}, got {d}").into());
+    }
+    if args.extrapolate.is_some() && args.suite != "dfg-2d2" {
+        return Err(format!(
+            "--extrapolate applies to dfg-2d2 only, not to `{}`",
             args.suite
         )
         .into());

@@ -531,6 +531,16 @@ fn bad_options_are_refused_with_the_option_named() {
             "--dt",
         ),
         (
+            "extrapolate 4",
+            vec!["verify", "dfg-2d2", "--extrapolate", "4", "--levels", "1"],
+            "--extrapolate",
+        ),
+        (
+            "extrapolate on a steady suite",
+            vec!["verify", "dfg-2d1", "--extrapolate", "2", "--levels", "1"],
+            "--extrapolate",
+        ),
+        (
             "export level 20",
             vec!["export-matrix", "--level", "20", "--out", "a.mtx"],
             "--level",

@@ -5,7 +5,7 @@
 //! A restarted run ends bit-identical to the run that was not stopped: the checkpoint holds
 //! every unknown (and φ beside the Newton system for the `thesis` formulation), the time and
 //! step count, what the θ-stepper carries into the next step (the state before the last
-//! sub-step for the forces, the previous state for the extrapolated Newton start, the inflow
+//! sub-step for the forces, the previous states for the extrapolated Newton start, the inflow
 //! nodes of the solid models), the step size of the next step (the adaptive controller's
 //! proposal, which is all the controller keeps), the next output time, the time series so
 //! far, and the Jacobian whose factorisation Newton keeps for the next step (when

@@ -633,7 +633,8 @@ pub fn run(
         title: "DFG benchmark 2D-2 (periodic flow around a cylinder, Re = 100)".into(),
         description: format!(
             "Schäfer & Turek (1996) 2D-2 (U_max = 1.5, Ū = 1, ν = 10⁻³) on the 2D-1 mesh \
-             refined L times. Crank–Nicolson, Δt = {dts:?}, Newton per step: {}. \
+             refined L times. Crank–Nicolson, Δt = {dts:?}, Newton per step: {}, from the \
+             extrapolation of degree {extrapolation_degree} through the last states. \
              Start: the steady Re = 100 solution, \
              the cylinder turning for t < {T_KICK} (ω = Ω sin(πt/{T_KICK}), Ω r = Ū) to set off \
              the shedding; the run stops when two successive C_L periods agree to {PERIODIC_TOL:e} \

@@ -34,8 +34,9 @@
 //! iterations, 87 factorisations, run side by side with the double-precision factors) the
 //! solves took 203 s instead of 321 s, the factorisations 61 s instead of 92 s, the peak
 //! memory 0.91 instead of 1.31 GB, and C_D,max, C_L,max and St agreed to 5e-9. In single
-//! precision the probe detects exact zero pivots only (a pivot that is zero up to f32
-//! rounding gives an estimate of 1/ε₃₂ ≈ 1.7e7, where regular FEM matrices also are).
+//! precision the condition estimate cannot tell a pivot that is zero up to f32 rounding
+//! (an estimate of 1/ε₃₂ ≈ 1.7e7) from a regular FEM matrix, so the probe checks in f64
+//! that the factors reduce its residual, ‖1 − A x‖₂ < ‖1‖₂, which the refinement needs.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::Arc;
@@ -581,6 +582,14 @@ impl FaerLu {
             Precision::Single => {
                 self.values32.clear();
                 self.values32.extend(a.values.iter().map(|&v| v as f32));
+                if let Some(k) = (0..a.values.len())
+                    .find(|&k| a.values[k].is_finite() && !self.values32[k].is_finite())
+                {
+                    return Err(backend(format!(
+                        "matrix entry {:e} exceeds the single-precision range; use faer",
+                        a.values[k]
+                    )));
+                }
                 numeric_factors(
                     sym,
                     &self.values32,
@@ -770,8 +779,27 @@ impl LinearSolver for FaerLu {
                     f64::INFINITY
                 })
             });
+            // single precision: the factors must at least reduce the residual of the probe,
+            // ‖1 − A x‖₂ < ‖1‖₂, or the refinement that corrects them cannot converge
+            // (κ·ε₃₂ ≳ 1)
+            let refinable = self.precision == Precision::Double || {
+                let mut ax = vec![0.0; a.n()];
+                a.mul_vec(&probe, &mut ax);
+                let r2: f64 = ax.iter().map(|v| (1.0 - v) * (1.0 - v)).sum();
+                r2 < a.n() as f64
+            };
             self.probe_buf = probe;
             r?;
+            if !refinable {
+                self.factored = false;
+                return Err(LinearSolverError::Singular {
+                    solver: "faer32",
+                    detail: "too ill-conditioned for single-precision factors: they do not \
+                             reduce the probe's residual (condition number ≳ 1/ε₃₂ = 1.7e7); \
+                             use faer"
+                        .into(),
+                });
+            }
             // ‖A‖₁·‖x‖∞/‖b‖∞ with b = 1 is a lower bound on κ∞-like growth; NaN/∞ come
             // from exact zero pivots, values ≥ 1/ε from pivots that are zero up to rounding.
             self.cond_estimate = norm1(a) * xmax;
@@ -1036,6 +1064,18 @@ pub(crate) mod tests {
                 "supernodal {sn}: refined solution"
             );
         }
+        // an entry beyond f32's range is an error naming it, not an infinite factor
+        let mut big = a.clone();
+        big.values[0] = 1e39;
+        let mut s = FaerLu::new().with_precision(Precision::Single);
+        let e = s
+            .factor(&big)
+            .expect_err("1e39 does not fit f32")
+            .to_string();
+        assert!(
+            e.contains("1e39") && e.contains("single-precision range"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -232,7 +232,8 @@ pub trait ThetaProblem {
     }
     fn newton(&self) -> &NewtonSettings;
     /// Whether the sub-step from the state may start Newton from the extrapolation of the
-    /// last two states (only where the unknowns are all part of the Newton system).
+    /// last states (`TimeState::extrapolation_degree`; only where the unknowns are all part
+    /// of the Newton system).
     fn may_extrapolate(&self) -> bool {
         false
     }
@@ -371,6 +372,10 @@ pub fn step<P: ThetaProblem>(
                 ts.earlier.truncate(ts.extrapolation_degree - 1);
             }
             ts.previous = Some((old.clone(), ki));
+        } else {
+            // switched off: states kept now would be at the wrong times when switched on
+            ts.previous = None;
+            ts.earlier.clear();
         }
         problem.after_substep(state, &old, ki, theta)?;
         let ts = state.time_state_mut();
