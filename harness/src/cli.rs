@@ -234,6 +234,7 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
         suite: &args.suite,
         quadrature: args.quadrature,
         jacobian_reuse: args.jacobian_reuse,
+        extrapolate: args.extrapolate,
         dt: &args.dt,
         repeats: args.repeats,
         levels: args.levels,
@@ -252,10 +253,6 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
             args.suite
         )
         .into());
-    }
-    let max = crate::scene::MAX_EXTRAPOLATION_DEGREE;
-    if let Some(d) = args.extrapolate.filter(|&d| d > max) {
-        return Err(format!("--extrapolate: the degree must be in 0..={max}, got {d}").into());
     }
     if args.extrapolate.is_some() && args.suite != "dfg-2d2" {
         return Err(format!(

@@ -13,6 +13,7 @@ pub struct VerifyChecks<'a> {
     pub suite: &'a str,
     pub quadrature: usize,
     pub jacobian_reuse: Option<f64>,
+    pub extrapolate: Option<usize>,
     pub dt: &'a [f64],
     pub repeats: usize,
     pub levels: Option<Levels>,
@@ -38,7 +39,7 @@ fn suite_problem(args: &VerifyChecks) -> Option<(f64, Fields)> {
     })
 }
 
-/// `eulerfsi verify`: `--quadrature`, `--jacobian-reuse`, `--dt` and the finest level
+/// `eulerfsi verify`: `--quadrature`, `--jacobian-reuse`, `--extrapolate`, `--dt` and the finest level
 /// (with `--dfg-mesh`) checked before the suite runs.
 pub fn check_verify_args(args: &VerifyChecks) -> Result<(), String> {
     if !(1..=MAX_QUADRATURE).contains(&args.quadrature) {
@@ -50,6 +51,12 @@ pub fn check_verify_args(args: &VerifyChecks) -> Result<(), String> {
     if let Some(r) = args.jacobian_reuse {
         crate::scene::validate::check_jacobian_reuse(r)
             .map_err(|m| format!("--jacobian-reuse: {m}"))?;
+    }
+    let max = crate::scene::MAX_EXTRAPOLATION_DEGREE;
+    if let Some(d) = args.extrapolate.filter(|&d| d > max) {
+        return Err(format!(
+            "--extrapolate: the degree must be in 0..={max}, got {d}"
+        ));
     }
     if let Some(dt) = args.dt.iter().find(|dt| !(**dt > 0.0 && dt.is_finite())) {
         return Err(format!("--dt: every time step must be positive, got {dt}"));

@@ -596,9 +596,9 @@ fn extrapolation_degree<'de, D: Deserializer<'de>>(d: D) -> Result<usize, D::Err
             Ok(usize::from(v))
         }
         fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<usize, E> {
-            match usize::try_from(v) {
-                Ok(d) if d <= MAX_EXTRAPOLATION_DEGREE => Ok(d),
-                _ => Err(E::invalid_value(serde::de::Unexpected::Signed(v), &self)),
+            match u64::try_from(v) {
+                Ok(d) => self.visit_u64(d),
+                Err(_) => Err(E::invalid_value(serde::de::Unexpected::Signed(v), &self)),
             }
         }
         fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<usize, E> {

@@ -122,16 +122,16 @@ fn back_end(
     nodes: Option<node_ordering::DofNodes>,
 ) -> Result<Box<dyn LinearSolver>, LinearSolverError> {
     match name {
-        "faer" => Ok(Box::new(match nodes {
-            Some(nodes) => faer_lu::FaerLu::for_layout(std::sync::Arc::new(nodes)),
-            None => faer_lu::FaerLu::new(),
-        })),
-        "faer32" => Ok(Box::new(
+        "faer" | "faer32" => Ok(Box::new(
             match nodes {
                 Some(nodes) => faer_lu::FaerLu::for_layout(std::sync::Arc::new(nodes)),
                 None => faer_lu::FaerLu::new(),
             }
-            .with_precision(faer_lu::Precision::Single),
+            .with_precision(if name == "faer32" {
+                faer_lu::Precision::Single
+            } else {
+                faer_lu::Precision::Double
+            }),
         )),
         "faer-colamd" => Ok(Box::new(faer_lu::FaerLu::with_ordering(
             faer_lu::Ordering::Colamd,
