@@ -1349,13 +1349,23 @@ fn run_flow(
     let plan = CheckpointPlan::new(scene, opts, mesh, state.dofs(), None);
     let resume = resume_body(scene, resume, &plan, &state)?;
     if let (InitialState::Steady { continuation }, None) = (&scene.initial, &resume) {
-        // a one-off solve: exact Newton, with the scene's tolerances, through the
-        // continuation's viscosities to the scene's
+        // a one-off solve with the scene's tolerances, through the continuation's
+        // viscosities to the scene's: chord steps while they contract by the scene's
+        // `jacobian-reuse`, exact Newton if that is 0; no Krylov. A chord step, one
+        // triangular solve and one residual, costs about a twentieth of a Jacobian and its
+        // factorisation (the dfg-2d2 scene at level 3 with `faer32+sc`: 36 ms against
+        // 0.75 s), and its start takes 7 factorisations and 18 chord steps, 2 of them
+        // discarded, instead of 14 factorisations: 6.4 s instead of 12.5 s
+        let reuse = scene.file.newton.jacobian_reuse;
         pb.set_message("steady initial state");
         let force_at_t0 = force.as_ref().map(|f| move |p: [f64; 2]| f(p, t0));
         let steady = SteadyFlow {
             newton: NewtonSettings {
-                jacobian: JacobianUpdate::EveryStep,
+                jacobian: if reuse > 0.0 {
+                    JacobianUpdate::WhileContracting { contraction: reuse }
+                } else {
+                    JacobianUpdate::EveryStep
+                },
                 ..newton_settings(scene, opts)
             },
             forcing: force_at_t0.as_ref().map(|f| f as &Forcing),

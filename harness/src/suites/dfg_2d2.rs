@@ -55,6 +55,16 @@ pub const DEFAULT_DT: f64 = 0.01;
 /// Newton's Jacobian update in the time steps: chord steps while ‖R‖ contracts by 0.5 (at
 /// a fixed Δt with Crank–Nicolson the cheapest, see `eulerfsi::newton`).
 pub const DEFAULT_JACOBIAN: JacobianUpdate = JacobianUpdate::WhileContracting { contraction: 0.5 };
+
+/// The steady start's Newton, whatever the stepping's: chord steps while ‖R‖ contracts by
+/// half (also with `--jacobian-reuse 0`, which sets the stepping's). A chord step, one
+/// triangular solve and one residual, costs about a twentieth of a Jacobian and its
+/// factorisation (36 ms against 0.75 s at level 3 with `faer32+sc`), so even slow ones pay:
+/// at level 3 (`faer32+sc`, the dfg-2d2 scene's same start) the three continuation solves take
+/// 7 factorisations and 18 chord steps (2 of them discarded), 6.4 s, against 14
+/// factorisations and 12.5 s with exact Newton.
+pub const STEADY_JACOBIAN: JacobianUpdate = JacobianUpdate::WhileContracting { contraction: 0.5 };
+
 /// The report's time steps: Δt, Δt/2, Δt/4 on one level show the order in Δt and give the
 /// Δt → 0 values (about 8 minutes at level 2).
 pub const REPORT_DTS: [f64; 3] = [0.01, 0.005, 0.0025];
@@ -287,7 +297,7 @@ pub fn solve_level_with(cfg: &ShedConfig, progress: &Progress) -> Result<ShedVal
         time: 0.0,
         quadrature: 3,
         newton: NewtonSettings {
-            jacobian: JacobianUpdate::EveryStep,
+            jacobian: STEADY_JACOBIAN,
             ..newton.clone()
         },
     };

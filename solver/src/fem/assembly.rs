@@ -36,6 +36,25 @@ pub struct CellContext<'a> {
     pub centre: [f64; 2],
     /// The cell's local values of the previous state (time stepping); empty when none.
     pub old: &'a [f64],
+    /// Which terms of the residual to evaluate ([`Terms`]).
+    pub terms: Terms,
+}
+
+/// The terms of a residual R(x) = R_impl(x) + R_expl, split by whether they depend on the
+/// unknown x. In a θ-step (thesis §2.7, SPEC §2) the explicit part holds everything
+/// evaluated at the old state (−ρ/k M uⁿ + (1 − θ) F(uⁿ, fⁿ)) and the data (−θ fⁿ⁺¹): it is
+/// the same for every Newton
+/// iterate of the step, so it is assembled once per step ([`Assembler::explicit_residual`])
+/// instead of at every residual evaluation. Kernels that can split say so
+/// ([`CellKernel::splits_explicit_terms`]); the others only ever see [`Terms::All`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Terms {
+    /// The whole residual (and Jacobian).
+    All,
+    /// The terms that depend on x (and the whole Jacobian: the others have none).
+    Implicit,
+    /// The terms that do not depend on x (no Jacobian is asked for).
+    Explicit,
 }
 
 /// A term of the weak form restricted to one cell: it gives its local residual and, when
@@ -43,6 +62,11 @@ pub struct CellContext<'a> {
 pub trait CellKernel: Sync {
     fn local_len(&self) -> usize;
     fn evaluate(&self, ctx: &CellContext, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>);
+    /// Whether [`CellContext::terms`] other than [`Terms::All`] are honoured; if not, the
+    /// assembler evaluates the whole residual every time.
+    fn splits_explicit_terms(&self) -> bool {
+        false
+    }
 }
 
 /// Assembles kernels over a fixed mesh and dof map.
@@ -182,13 +206,14 @@ impl Assembler {
         &self.cell_dofs[c * nloc..(c + 1) * nloc]
     }
 
-    fn context<'a>(&'a self, c: usize, old: &'a [f64]) -> CellContext<'a> {
+    fn context<'a>(&'a self, c: usize, old: &'a [f64], terms: Terms) -> CellContext<'a> {
         CellContext {
             cell: c,
             points: self.geometry.cell(c),
             q2_values: &self.geometry.tables.values,
             centre: self.geometry.centres[c],
             old,
+            terms,
         }
     }
 
@@ -231,8 +256,89 @@ impl Assembler {
         old: &[f64],
         r: &mut [f64],
     ) {
+        self.residual_terms(kernel, x, old, Terms::All, r);
+    }
+
+    /// [`Self::residual_unconstrained`] from the cells `cells` alone (in increasing order):
+    /// the rows of the dofs whose cells are all among them are the whole residual's, bit for
+    /// bit (the same contributions in the same order); the others are partial.
+    pub fn residual_unconstrained_on_cells(
+        &self,
+        kernel: &dyn CellKernel,
+        x: &[f64],
+        old: &[f64],
+        cells: &[usize],
+        r: &mut [f64],
+    ) {
+        let nloc = self.dofs.local_len();
+        assert_eq!(kernel.local_len(), nloc);
+        debug_assert!(
+            cells.windows(2).all(|w| w[0] < w[1]),
+            "cells in increasing order"
+        );
         r.iter_mut().for_each(|v| *v = 0.0);
-        self.cell_loop(kernel, x, old, false, |_, ld, r_loc, _| {
+        let mut x_loc = vec![0.0; nloc];
+        let mut r_loc = vec![0.0; nloc];
+        let mut old_loc = Vec::with_capacity(nloc);
+        for &c in cells {
+            let ld = self.cell_dofs(c);
+            for (k, &g) in ld.iter().enumerate() {
+                x_loc[k] = x[g];
+            }
+            self.gather(c, old, &mut old_loc);
+            r_loc.iter_mut().for_each(|v| *v = 0.0);
+            kernel.evaluate(
+                &self.context(c, &old_loc, Terms::All),
+                &x_loc,
+                &mut r_loc,
+                None,
+            );
+            for (k, &g) in ld.iter().enumerate() {
+                r[g] += r_loc[k];
+            }
+        }
+    }
+
+    /// The terms of R that do not depend on the unknowns ([`Terms::Explicit`]), with the rows
+    /// of constrained dofs kept, for [`Self::residual_with_explicit`] and
+    /// [`Self::residual_and_jacobian_with_explicit`]; `None` if the kernel does not split
+    /// its terms.
+    pub fn explicit_residual(&self, kernel: &dyn CellKernel, old: &[f64]) -> Option<Vec<f64>> {
+        if !kernel.splits_explicit_terms() {
+            return None;
+        }
+        assert_eq!(old.len(), self.n_dofs(), "the old state of every dof");
+        let mut r = vec![0.0; self.n_dofs()];
+        // the kernel reads no unknowns for these terms: `old` stands in for x
+        self.residual_terms(kernel, old, old, Terms::Explicit, &mut r);
+        Some(r)
+    }
+
+    /// R(x) = R_impl(x) + `explicit` (from [`Self::explicit_residual`]), constrained rows zero:
+    /// the same as [`Self::residual_with_old`] with the old state's terms assembled once.
+    pub fn residual_with_explicit(
+        &self,
+        kernel: &dyn CellKernel,
+        x: &[f64],
+        explicit: &[f64],
+        r: &mut [f64],
+    ) {
+        self.residual_terms(kernel, x, &[], Terms::Implicit, r);
+        r.iter_mut().zip(explicit).for_each(|(a, b)| *a += b);
+        self.zero_constrained(r);
+    }
+
+    /// Σ over the cells of the kernel's `terms`, every row kept.
+    fn residual_terms(
+        &self,
+        kernel: &dyn CellKernel,
+        x: &[f64],
+        old: &[f64],
+        terms: Terms,
+        r: &mut [f64],
+    ) {
+        r.iter_mut().for_each(|v| *v = 0.0);
+        self.cell_loop(kernel, x, old, terms, false, |_, ld, r_loc, _| {
             for (k, &g) in ld.iter().enumerate() {
                 r[g] += r_loc[k];
             }
@@ -247,6 +353,7 @@ impl Assembler {
         kernel: &dyn CellKernel,
         x: &[f64],
         old: &[f64],
+        terms: Terms,
         want_jacobian: bool,
         mut sink: impl FnMut(usize, &[usize], &[f64], &[f64]),
     ) {
@@ -272,7 +379,7 @@ impl Assembler {
                     r_loc.iter_mut().for_each(|v| *v = 0.0);
                     j_loc.iter_mut().for_each(|v| *v = 0.0);
                     let jac = want_jacobian.then_some(j_loc);
-                    kernel.evaluate(&self.context(c, old_loc), x_loc, r_loc, jac);
+                    kernel.evaluate(&self.context(c, old_loc, terms), x_loc, r_loc, jac);
                 };
                 let scratch = || (Vec::with_capacity(nloc), Vec::with_capacity(nloc));
                 let r_cells = r_buf[..cells * nloc].par_chunks_mut(nloc);
@@ -315,7 +422,7 @@ impl Assembler {
             r_loc.iter_mut().for_each(|v| *v = 0.0);
             j_loc.iter_mut().for_each(|v| *v = 0.0);
             let jac = want_jacobian.then_some(j_loc.as_mut_slice());
-            kernel.evaluate(&self.context(c, &old_loc), &x_loc, &mut r_loc, jac);
+            kernel.evaluate(&self.context(c, &old_loc, terms), &x_loc, &mut r_loc, jac);
             sink(c, ld, &r_loc, &j_loc);
         }
     }
@@ -341,12 +448,40 @@ impl Assembler {
         r: &mut [f64],
         jac: &mut CscMatrix,
     ) {
+        self.residual_and_jacobian_terms(kernel, x, old, Terms::All, None, r, jac);
+    }
+
+    /// [`Self::residual_with_explicit`] and the Jacobian (which the explicit terms do not
+    /// enter).
+    pub fn residual_and_jacobian_with_explicit(
+        &self,
+        kernel: &dyn CellKernel,
+        x: &[f64],
+        explicit: &[f64],
+        r: &mut [f64],
+        jac: &mut CscMatrix,
+    ) {
+        self.residual_and_jacobian_terms(kernel, x, &[], Terms::Implicit, Some(explicit), r, jac);
+    }
+
+    /// The kernel's `terms` and Jacobian, plus `explicit` if given, in the constrained form.
+    #[allow(clippy::too_many_arguments)]
+    fn residual_and_jacobian_terms(
+        &self,
+        kernel: &dyn CellKernel,
+        x: &[f64],
+        old: &[f64],
+        terms: Terms,
+        explicit: Option<&[f64]>,
+        r: &mut [f64],
+        jac: &mut CscMatrix,
+    ) {
         let nloc = self.dofs.local_len();
         assert!(Arc::ptr_eq(&jac.pattern, &self.pattern));
         r.iter_mut().for_each(|v| *v = 0.0);
         jac.values.iter_mut().for_each(|v| *v = 0.0);
         let values = &mut jac.values;
-        self.cell_loop(kernel, x, old, true, |c, ld, r_loc, j_loc| {
+        self.cell_loop(kernel, x, old, terms, true, |c, ld, r_loc, j_loc| {
             let sc = &self.scatter[c * nloc * nloc..(c + 1) * nloc * nloc];
             for (i, &gi) in ld.iter().enumerate() {
                 if self.constrained[gi] {
@@ -360,6 +495,10 @@ impl Assembler {
                 }
             }
         });
+        // added after the cells, as in `residual_with_explicit`: the two give the same bits
+        if let Some(e) = explicit {
+            r.iter_mut().zip(e).for_each(|(a, b)| *a += b);
+        }
         for (i, &c) in self.constrained.iter().enumerate() {
             if c {
                 r[i] = 0.0;
@@ -473,6 +612,82 @@ mod tests {
                     .zip(&other.2)
                     .all(|(a, b)| a.to_bits() == b.to_bits()));
             }
+        }
+    }
+
+    /// A θ-step's residual from its implicit terms and the explicit ones assembled once
+    /// (the old state's, the data's) equals the whole residual evaluated at once, up to the
+    /// rounding of the different order of the sums, and the Jacobian is the same bit for bit
+    /// (the explicit terms have none); the explicit part is independent of x.
+    #[test]
+    fn explicit_terms_assembled_once_give_the_whole_residual() {
+        let mesh = QuadMesh::distorted_unit_square(3);
+        let dofs = DofMap::new(&mesh, &FieldSet::flow());
+        let mut asm = Assembler::new(&mesh, dofs, QuadratureRule::gauss_square(3));
+        let n = asm.n_dofs();
+        asm.set_constrained(&[0, 7, n / 2]);
+        let x: Vec<f64> = (0..n)
+            .map(|i| ((i * 37 % 101) as f64 - 50.0) * 0.013)
+            .collect();
+        let old: Vec<f64> = (0..n)
+            .map(|i| ((i * 11 % 29) as f64 - 14.0) * 0.07)
+            .collect();
+        let f = |p: [f64; 2]| [p[0].sin(), p[1] * p[0]];
+        let g = |p: [f64; 2]| [p[1].cos(), -p[0]];
+        for (theta, inv_dt, viscous, convection) in [
+            (0.5, 3.0, ViscousForm::Symmetric, true),
+            (1.0, 200.0, ViscousForm::Symmetric, true),
+            (1.0, 0.0, ViscousForm::Symmetric, true),
+            (0.5, 3.0, ViscousForm::Gradient, true),
+            (0.5, 3.0, ViscousForm::Gradient, false),
+        ] {
+            let kernel = NavierStokes {
+                theta,
+                inv_dt,
+                rho: 1.3,
+                forcing_old: Some(&g),
+                ..NavierStokes::steady(0.01, convection, viscous, Some(&f))
+            };
+            let explicit = asm
+                .explicit_residual(&kernel, &old)
+                .expect("the flow splits");
+            let mut whole = vec![0.0; n];
+            let mut split = vec![0.0; n];
+            asm.residual_with_old(&kernel, &x, &old, &mut whole);
+            asm.residual_with_explicit(&kernel, &x, &explicit, &mut split);
+            let scale = whole.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let worst = whole
+                .iter()
+                .zip(&split)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            assert!(
+                worst <= 1e-13 * scale && scale > 1e-2,
+                "θ = {theta}, 1/k = {inv_dt}, {viscous:?}, convection {convection}: {worst:.1e} \
+                 against |R| = {scale:.1e}"
+            );
+            assert!(asm.is_constrained(7) && split[7] == 0.0);
+            let (mut jac_whole, mut jac_split) = (asm.new_matrix(), asm.new_matrix());
+            let mut r_jac = vec![0.0; n];
+            asm.residual_and_jacobian_with_old(&kernel, &x, &old, &mut whole, &mut jac_whole);
+            asm.residual_and_jacobian_with_explicit(
+                &kernel,
+                &x,
+                &explicit,
+                &mut r_jac,
+                &mut jac_split,
+            );
+            assert_eq!(jac_whole.values, jac_split.values);
+            assert_eq!(r_jac, split, "the same sums in the same order");
+            // the explicit part reads no unknowns: the same from another x
+            let mut moved = vec![0.0; n];
+            let y: Vec<f64> = x.iter().map(|v| 2.0 * v - 0.3).collect();
+            asm.residual_with_old(&kernel, &y, &old, &mut whole);
+            asm.residual_with_explicit(&kernel, &y, &explicit, &mut moved);
+            let worst = whole
+                .iter()
+                .zip(&moved)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            assert!(worst <= 1e-13 * scale, "at another x: {worst:.1e}");
         }
     }
 }

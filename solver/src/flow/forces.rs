@@ -39,14 +39,25 @@ pub fn volume_force(
     part: usize,
 ) -> [f64; 2] {
     let dofs = &asm.dofs;
-    let mut r = vec![0.0; dofs.n_dofs];
-    asm.residual_unconstrained(kernel, x, old, &mut r);
     let (u1, u2) = (
         dofs.offset(crate::fem::dofmap::Field::U1),
         dofs.offset(crate::fem::dofmap::Field::U2),
     );
+    let nodes = dofs.boundary_q2_nodes(mesh, part);
+    // only the cells with a node on the part add to its rows (v vanishes on the others):
+    // the 16·2^ℓ cells along the DFG cylinder at level ℓ, of the channel's thousands; each
+    // entry is summed over the same cells in the same order as in the whole residual
+    let mut on_part = vec![false; dofs.n_dofs];
+    for &node in &nodes {
+        on_part[u1 + node] = true;
+    }
+    let cells: Vec<usize> = (0..dofs.n_cells)
+        .filter(|&c| asm.cell_dofs(c).iter().any(|&g| on_part[g]))
+        .collect();
+    let mut r = vec![0.0; dofs.n_dofs];
+    asm.residual_unconstrained_on_cells(kernel, x, old, &cells, &mut r);
     let (mut fx, mut fy) = (0.0, 0.0);
-    for node in dofs.boundary_q2_nodes(mesh, part) {
+    for node in nodes {
         fx -= r[u1 + node];
         fy -= r[u2 + node];
     }
@@ -57,4 +68,50 @@ pub fn volume_force(
 pub fn force_coefficients(force: [f64; 2], rho: f64, u_mean: f64, diameter: f64) -> [f64; 2] {
     let scale = 2.0 / (rho * u_mean * u_mean * diameter);
     [scale * force[0], scale * force[1]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fem::dofmap::{DofMap, Field, FieldSet};
+    use crate::fem::quadrature::QuadratureRule;
+    use crate::flow::navier_stokes::{NavierStokes, ViscousForm};
+
+    /// The force from the cells at the part alone is the one from the whole residual, bit
+    /// for bit, on the DFG channel's cylinder for a θ-step and for the steady operator.
+    #[test]
+    fn the_force_from_the_cells_at_the_part_is_the_whole_residuals() {
+        let mesh = crate::fem::coarse_meshes::dfg_channel().unwrap().refined(1);
+        let part = mesh
+            .boundary_part("cylinder")
+            .expect("the channel has a cylinder");
+        let dofs = DofMap::new(&mesh, &FieldSet::flow());
+        let asm = Assembler::new(&mesh, dofs, QuadratureRule::gauss_square(3));
+        let n = asm.n_dofs();
+        let x: Vec<f64> = (0..n)
+            .map(|i| ((i * 37 % 101) as f64 - 50.0) * 0.013)
+            .collect();
+        let old: Vec<f64> = (0..n)
+            .map(|i| ((i * 11 % 29) as f64 - 14.0) * 0.07)
+            .collect();
+        let theta_step = NavierStokes {
+            theta: 0.5,
+            inv_dt: 100.0,
+            ..NavierStokes::steady(1e-3, true, ViscousForm::Gradient, None)
+        };
+        let steady = NavierStokes::steady(1e-3, true, ViscousForm::Gradient, None);
+        for (kernel, old) in [(&theta_step, &old[..]), (&steady, &[][..])] {
+            let mut r = vec![0.0; n];
+            asm.residual_unconstrained(kernel, &x, old, &mut r);
+            let (u1, u2) = (asm.dofs.offset(Field::U1), asm.dofs.offset(Field::U2));
+            let (mut fx, mut fy) = (0.0, 0.0);
+            for node in asm.dofs.boundary_q2_nodes(&mesh, part) {
+                fx -= r[u1 + node];
+                fy -= r[u2 + node];
+            }
+            let f = volume_force(&mesh, &asm, kernel, &x, old, part);
+            assert!(fx != 0.0 && fy != 0.0);
+            assert_eq!(f, [fx, fy]);
+        }
+    }
 }

@@ -18,7 +18,7 @@
 
 use nalgebra::SMatrix;
 
-use crate::fem::assembly::{CellContext, CellKernel};
+use crate::fem::assembly::{CellContext, CellKernel, Terms};
 use crate::fem::dofmap::{Field, FieldSet, LocalLayout};
 use crate::fem::element::PressureBasis;
 
@@ -182,6 +182,10 @@ impl CellKernel for NavierStokes<'_> {
         self.layout.len()
     }
 
+    fn splits_explicit_terms(&self) -> bool {
+        true
+    }
+
     /// Adds the flow terms to `r` (and `jac`, row-major `local_len()²`) at the layout's
     /// indices; computed in the kernel's own 21-unknown numbering and scattered at the end.
     fn evaluate(
@@ -210,37 +214,53 @@ impl CellKernel for NavierStokes<'_> {
         let theta = self.theta;
         let mass = self.rho * self.inv_dt;
         let unsteady = self.is_unsteady();
+        // the terms in x (implicit) and those of the old state and the data (explicit)
+        let implicit = ctx.terms != Terms::Explicit;
+        let explicit = ctx.terms != Terms::Implicit;
         debug_assert!(
-            !unsteady || ctx.old.len() >= self.layout.len(),
+            !(unsteady && explicit) || ctx.old.len() >= self.layout.len(),
             "a θ-step needs the old state"
+        );
+        debug_assert!(
+            implicit || !want_jacobian,
+            "the explicit terms have no Jacobian"
         );
         for (q, pg) in ctx.points.iter().enumerate() {
             let phi = &ctx.q2_values[q];
             let g = &pg.grad;
             let w = pg.jxw;
             let psi = pg.pressure_values(self.pressure_basis, ctx.centre);
-            let (u, gu) = velocity_at(x, phi, g);
-            let p = psi[0] * x[P0] + psi[1] * x[P0 + 1] + psi[2] * x[P0 + 2];
-            let div = gu[0][0] + gu[1][1];
-            let f = self.forcing.map(|f| f(pg.x)).unwrap_or([0.0; 2]);
-            let (flux, conv) = self.flux_and_convection(u, gu);
             // momentum "source" per component multiplying φ_a, and flux multiplying ∇φ_a
-            let mut src = [theta * (conv[0] - f[0]), theta * (conv[1] - f[1])];
-            let mut flx = [
-                [theta * flux[0][0], theta * flux[0][1]],
-                [theta * flux[1][0], theta * flux[1][1]],
-            ];
-            if unsteady {
-                let (u_old, gu_old) = velocity_at(&old, phi, g);
-                let (flux_old, conv_old) = self.flux_and_convection(u_old, gu_old);
-                let f_old = self.forcing_old.map(|f| f(pg.x)).unwrap_or([0.0; 2]);
-                let eta = 1.0 - theta;
+            let mut src = [0.0; 2];
+            let mut flx = [[0.0; 2]; 2];
+            let (mut u, mut gu, mut p) = ([0.0; 2], [[0.0; 2]; 2], 0.0);
+            if implicit {
+                (u, gu) = velocity_at(x, phi, g);
+                p = psi[0] * x[P0] + psi[1] * x[P0 + 1] + psi[2] * x[P0 + 2];
+                let (flux, conv) = self.flux_and_convection(u, gu);
                 for i in 0..2 {
-                    src[i] += mass * (u[i] - u_old[i]) + eta * (conv_old[i] - f_old[i]);
-                    flx[i][0] += eta * flux_old[i][0];
-                    flx[i][1] += eta * flux_old[i][1];
+                    src[i] = theta * conv[i] + mass * u[i];
+                    flx[i] = [theta * flux[i][0], theta * flux[i][1]];
                 }
             }
+            if explicit {
+                let f = self.forcing.map(|f| f(pg.x)).unwrap_or([0.0; 2]);
+                for i in 0..2 {
+                    src[i] -= theta * f[i];
+                }
+                if unsteady {
+                    let (u_old, gu_old) = velocity_at(&old, phi, g);
+                    let (flux_old, conv_old) = self.flux_and_convection(u_old, gu_old);
+                    let f_old = self.forcing_old.map(|f| f(pg.x)).unwrap_or([0.0; 2]);
+                    let eta = 1.0 - theta;
+                    for i in 0..2 {
+                        src[i] += eta * (conv_old[i] - f_old[i]) - mass * u_old[i];
+                        flx[i][0] += eta * flux_old[i][0];
+                        flx[i][1] += eta * flux_old[i][1];
+                    }
+                }
+            }
+            let div = gu[0][0] + gu[1][1];
             for a in 0..9 {
                 for i in 0..2 {
                     r[9 * i + a] += w
@@ -347,6 +367,7 @@ mod tests {
                     q2_values: &geo.tables.values,
                     centre: geo.centres[c],
                     old: &old,
+                    terms: Terms::All,
                 };
                 let x: Vec<f64> = (0..NS_LOCAL)
                     .map(|i| ((i * 7 % 11) as f64 - 5.0) * 0.13)
@@ -377,6 +398,7 @@ mod tests {
             q2_values: &geo.tables.values,
             centre: geo.centres[c],
             old,
+            terms: Terms::All,
         };
         let mut r = vec![0.0; NS_LOCAL];
         let mut jac = vec![0.0; NS_LOCAL * NS_LOCAL];

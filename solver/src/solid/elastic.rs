@@ -369,6 +369,8 @@ impl CellKernel for FluidSolid<'_> {
     }
 
     fn evaluate(&self, ctx: &CellContext, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
+        // the whole residual only: this kernel does not split its terms
+        debug_assert_eq!(ctx.terms, crate::fem::assembly::Terms::All);
         let n = self.local_len();
         debug_assert_eq!(
             self.flow.layout, self.layout,
@@ -622,6 +624,7 @@ mod tests {
                         q2_values: &geo.tables.values,
                         centre: geo.centres[c],
                         old: &old,
+                        terms: crate::fem::assembly::Terms::All,
                     };
                     let (mismatch, _) =
                         crate::fem::assembly::relative_fd_mismatch(&kernel, &ctx, &x, 1e-6);
@@ -675,6 +678,7 @@ mod tests {
                     q2_values: &geo.tables.values,
                     centre: geo.centres[c],
                     old: &x,
+                    terms: crate::fem::assembly::Terms::All,
                 };
                 let mut r = vec![0.0; n];
                 kernel.evaluate(&ctx, &x, &mut r, None);
@@ -736,6 +740,7 @@ mod tests {
                 q2_values: &geo.tables.values,
                 centre: geo.centres[c],
                 old,
+                terms: crate::fem::assembly::Terms::All,
             };
             kernel.evaluate(&ctx, x, r, None);
         }

@@ -346,11 +346,9 @@ pub fn step<P: ThetaProblem>(
             .set_scaling(scaled.map(|(kf, _)| ts.disc.operator_scaling(kf / ki)));
         let factorisations = ts.jacobian.factorisations;
         let result = problem.with_kernel(ki, theta, t_old, t_new, &mut |kernel| {
-            let mut system = StepSystem {
-                asm: &ts.disc.assembler,
-                kernel,
-                old: &old,
-            };
+            let t = std::time::Instant::now();
+            let mut system = StepSystem::new(&ts.disc.assembler, kernel, &old);
+            let explicit_s = t.elapsed().as_secs_f64();
             newton::solve_with_cache(
                 &mut system,
                 &mut ts.x,
@@ -358,6 +356,10 @@ pub fn step<P: ThetaProblem>(
                 problem.newton(),
                 &mut ts.jacobian,
             )
+            .map(|mut rep| {
+                rep.assemble_s += explicit_s;
+                rep
+            })
         });
         // whatever the outcome, a factorisation made in the solve is of this operator
         if ts.jacobian.factorisations > factorisations {
@@ -419,6 +421,22 @@ struct StepSystem<'a> {
     asm: &'a Assembler,
     kernel: &'a dyn CellKernel,
     old: &'a [f64],
+    /// The terms that do not depend on the new state (the old state's and the data's),
+    /// assembled once for all Newton iterates of the step when the kernel can split them:
+    /// with chord steps a Crank–Nicolson step evaluates its residual 6–8 times.
+    explicit: Option<Vec<f64>>,
+}
+
+impl<'a> StepSystem<'a> {
+    fn new(asm: &'a Assembler, kernel: &'a dyn CellKernel, old: &'a [f64]) -> Self {
+        let explicit = asm.explicit_residual(kernel, old);
+        Self {
+            asm,
+            kernel,
+            old,
+            explicit,
+        }
+    }
 }
 
 impl NonlinearSystem for StepSystem<'_> {
@@ -426,11 +444,20 @@ impl NonlinearSystem for StepSystem<'_> {
         self.asm.n_dofs()
     }
     fn residual(&mut self, x: &[f64], r: &mut [f64]) {
-        self.asm.residual_with_old(self.kernel, x, self.old, r);
+        match &self.explicit {
+            Some(e) => self.asm.residual_with_explicit(self.kernel, x, e, r),
+            None => self.asm.residual_with_old(self.kernel, x, self.old, r),
+        }
     }
     fn residual_and_jacobian(&mut self, x: &[f64], r: &mut [f64], jac: &mut CscMatrix) {
-        self.asm
-            .residual_and_jacobian_with_old(self.kernel, x, self.old, r, jac);
+        match &self.explicit {
+            Some(e) => self
+                .asm
+                .residual_and_jacobian_with_explicit(self.kernel, x, e, r, jac),
+            None => self
+                .asm
+                .residual_and_jacobian_with_old(self.kernel, x, self.old, r, jac),
+        }
     }
     fn new_matrix(&self) -> CscMatrix {
         self.asm.new_matrix()

@@ -340,6 +340,8 @@ impl CellKernel for TransportKernel<'_> {
     }
 
     fn evaluate(&self, ctx: &CellContext, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
+        // the whole residual only: this kernel does not split its terms
+        debug_assert_eq!(ctx.terms, crate::fem::assembly::Terms::All);
         debug_assert!(
             ctx.old.len() >= self.local_len,
             "a θ-step needs the old state"
@@ -974,6 +976,7 @@ mod tests {
                 q2_values: &geo.tables.values,
                 centre: geo.centres[c],
                 old: &old,
+                terms: crate::fem::assembly::Terms::All,
             };
             let x: Vec<f64> = (0..nl)
                 .map(|i| ((i * 7 % 11) as f64 - 5.0) * 0.13)
