@@ -80,6 +80,10 @@ pub struct VerifyArgs {
     /// the last states; default 1, the linear extrapolation.
     #[arg(long)]
     pub extrapolate: Option<usize>,
+    /// dfg-2d2: renew the factorisation after a time step that took more than this many
+    /// chord steps (default: only when a chord step contracts by less than the reuse factor).
+    #[arg(long)]
+    pub chord_limit: Option<usize>,
     /// Elastic suites (area-table, shear-sweeps, rest-state): the fluid relaxation time of
     /// `blended`, a positive number or `none` (default: the suite's).
     #[arg(long)]
@@ -134,6 +138,7 @@ impl VerifyArgs {
             jacobian_reuse: self.jacobian_reuse,
             krylov: self.krylov,
             extrapolation_degree: self.extrapolate,
+            chord_limit: self.chord_limit,
             elastic: self.elastic()?,
             dfg_mesh: self.dfg_mesh.clone(),
             nested: !self.no_nested,
@@ -235,6 +240,7 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
         quadrature: args.quadrature,
         jacobian_reuse: args.jacobian_reuse,
         extrapolate: args.extrapolate,
+        chord_limit: args.chord_limit,
         dt: &args.dt,
         repeats: args.repeats,
         levels: args.levels,
@@ -254,12 +260,15 @@ pub fn run_suite(args: &VerifyArgs) -> Result<SuiteResult, Box<dyn std::error::E
         )
         .into());
     }
-    if args.extrapolate.is_some() && args.suite != "dfg-2d2" {
-        return Err(format!(
-            "--extrapolate applies to dfg-2d2 only, not to `{}`",
-            args.suite
-        )
-        .into());
+    for (given, option) in [
+        (args.extrapolate.is_some(), "--extrapolate"),
+        (args.chord_limit.is_some(), "--chord-limit"),
+    ] {
+        if given && args.suite != "dfg-2d2" {
+            return Err(
+                format!("{option} applies to dfg-2d2 only, not to `{}`", args.suite).into(),
+            );
+        }
     }
     Ok(suite.run(&args.options()?)?)
 }

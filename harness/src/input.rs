@@ -14,6 +14,7 @@ pub struct VerifyChecks<'a> {
     pub quadrature: usize,
     pub jacobian_reuse: Option<f64>,
     pub extrapolate: Option<usize>,
+    pub chord_limit: Option<usize>,
     pub dt: &'a [f64],
     pub repeats: usize,
     pub levels: Option<Levels>,
@@ -39,7 +40,7 @@ fn suite_problem(args: &VerifyChecks) -> Option<(f64, Fields)> {
     })
 }
 
-/// `eulerfsi verify`: `--quadrature`, `--jacobian-reuse`, `--extrapolate`, `--dt` and the finest level
+/// `eulerfsi verify`: `--quadrature`, `--jacobian-reuse`, `--extrapolate`, `--chord-limit`, `--dt` and the finest level
 /// (with `--dfg-mesh`) checked before the suite runs.
 pub fn check_verify_args(args: &VerifyChecks) -> Result<(), String> {
     if !(1..=MAX_QUADRATURE).contains(&args.quadrature) {
@@ -57,6 +58,11 @@ pub fn check_verify_args(args: &VerifyChecks) -> Result<(), String> {
         return Err(format!(
             "--extrapolate: the degree must be in 0..={max}, got {d}"
         ));
+    }
+    if let Some(limit) = args.chord_limit {
+        // the suites that take it (dfg-2d2) reuse with ρ = 0.5 unless told otherwise
+        crate::scene::validate::check_chord_limit(limit, args.jacobian_reuse.unwrap_or(0.5))
+            .map_err(|m| format!("--chord-limit: {m}"))?;
     }
     if let Some(dt) = args.dt.iter().find(|dt| !(**dt > 0.0 && dt.is_finite())) {
         return Err(format!("--dt: every time step must be positive, got {dt}"));

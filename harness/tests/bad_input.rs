@@ -190,6 +190,28 @@ fn mutated_scene_files_are_refused_with_the_key_named() {
             "newton.jacobian-reuse",
         ),
         (
+            "chord-limit 0",
+            GOOD.to_string(),
+            vec![
+                "--set",
+                "newton.jacobian-reuse=0.5",
+                "--set",
+                "newton.chord-limit=0",
+            ],
+            "newton.chord-limit",
+        ),
+        (
+            "chord-limit without chord steps",
+            GOOD.to_string(),
+            vec![
+                "--set",
+                "newton.jacobian-reuse=0",
+                "--set",
+                "newton.chord-limit=5",
+            ],
+            "newton.chord-limit",
+        ),
+        (
             "max-iterations 0",
             GOOD.to_string(),
             vec!["--set", "newton.max-iterations=0"],
@@ -539,6 +561,16 @@ fn bad_options_are_refused_with_the_option_named() {
             "extrapolate on a steady suite",
             vec!["verify", "dfg-2d1", "--extrapolate", "2", "--levels", "1"],
             "--extrapolate",
+        ),
+        (
+            "chord-limit 0",
+            vec!["verify", "dfg-2d2", "--chord-limit", "0", "--levels", "1"],
+            "--chord-limit",
+        ),
+        (
+            "chord-limit on another suite",
+            vec!["verify", "mms-ns", "--chord-limit", "5", "--levels", "1"],
+            "--chord-limit",
         ),
         (
             "export level 20",

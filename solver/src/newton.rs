@@ -328,6 +328,19 @@ pub struct NewtonSettings {
     /// early steps can use one or two (DFG 2D-1, level 4: 11 FGMRES iterations in each of 5
     /// steps). Direct solvers solve exactly whatever this says.
     pub forcing: Forcing,
+    /// With chord steps: a solve that took more than this many leaves its factorisation
+    /// invalid, so that the next solve (the next time step) starts from a fresh Jacobian.
+    /// The contraction test alone renews a factorisation only once a chord step contracts
+    /// by less than ρ, and as a flow drifts from the state it was factored at, the steps'
+    /// chord counts grow long before that (the dfg-2d2 flow at Δt = 0.005: 3, 4, 4, 5, …, 9,
+    /// 11 steps per time step between two factorisations); with the scaled factorisation of
+    /// the Fractional-Step-θ sub-steps ρ = 0.5 is never reached at all (dfg-2d2 scene, level
+    /// 1, t ≤ 3: one factorisation for 900 sub-steps, 8.7 iterations each, 22.1 s; with a
+    /// limit of 5, 67 factorisations and 4.1 iterations each, 16.3 s). Where the
+    /// contraction test is tighter it gains little: dfg-2d2 level 3 at Δt = 0.005, ρ = 0.5
+    /// and a limit of 5 against ρ = 0.3 without, side by side, 349 s against 356 s (4,121
+    /// chord steps and 151 factorisations against 5,218 and 122). `None`: no limit.
+    pub chord_limit: Option<usize>,
 }
 
 impl Default for NewtonSettings {
@@ -340,6 +353,7 @@ impl Default for NewtonSettings {
             verbose: false,
             jacobian: JacobianUpdate::EveryStep,
             forcing: Forcing::EisenstatWalker,
+            chord_limit: None,
         }
     }
 }
@@ -476,6 +490,8 @@ pub fn solve_with_cache(
     let mut chord_ok = contraction.is_some();
     // (‖Rₖ₋₁‖, achieved ηₖ₋₁) of the last linear solve, for the forcing term
     let mut previous: Option<(f64, f64)> = None;
+    // chord steps taken in this solve, for `chord_limit`
+    let mut chord_steps = 0;
     let mut k = 0;
     while res > tol {
         if k == settings.max_iterations {
@@ -637,6 +653,7 @@ pub fn solve_with_cache(
             x.copy_from_slice(&x_trial);
             std::mem::swap(&mut r, &mut r_trial);
             res = trial;
+            chord_steps += 1;
             report.residuals.push(res);
             report.iterations = k;
             if settings.verbose {
@@ -709,6 +726,12 @@ pub fn solve_with_cache(
                 report,
             });
         }
+    }
+    if settings
+        .chord_limit
+        .is_some_and(|limit| chord_steps > limit)
+    {
+        cache.valid = false;
     }
     Ok(report)
 }
@@ -826,6 +849,45 @@ mod tests {
         assert_eq!(rep.factorisations, 0, "{rep:?}");
         assert_eq!(cache.factorisations, before);
         assert!(rep.iterations >= 1);
+    }
+
+    /// A solve with more chord steps than `chord_limit` drops its factorisation, so the next
+    /// solve factors afresh; without the limit (or with a limit it stays within) the same
+    /// solves keep it.
+    #[test]
+    fn a_solve_beyond_the_chord_limit_renews_the_factorisation_for_the_next() {
+        let solve_twice = |chord_limit: Option<usize>| {
+            let mut sys = Cubic::new(40);
+            let mut solver = FaerLu::new();
+            let mut cache = JacobianCache::new();
+            let settings = NewtonSettings {
+                jacobian: JacobianUpdate::WhileContracting { contraction: 0.5 },
+                chord_limit,
+                ..NewtonSettings::default()
+            };
+            let mut x = vec![0.5; 40];
+            let first = solve_with_cache(&mut sys, &mut x, &mut solver, &settings, &mut cache)
+                .expect("converges");
+            for b in &mut sys.b {
+                *b *= 1.001;
+            }
+            let second = solve_with_cache(&mut sys, &mut x, &mut solver, &settings, &mut cache)
+                .expect("converges");
+            (first, second)
+        };
+        let (first, second) = solve_twice(None);
+        let chords = first.iterations - first.factorisations;
+        assert!(chords >= 2, "the first solve takes chord steps: {first:?}");
+        assert_eq!(second.factorisations, 0, "kept without a limit: {second:?}");
+        let (_, second) = solve_twice(Some(chords));
+        assert_eq!(second.factorisations, 0, "within the limit: {second:?}");
+        let (again, second) = solve_twice(Some(chords - 1));
+        assert_eq!(
+            (again.residuals, again.factorisations),
+            (first.residuals, first.factorisations),
+            "the limit does not change the solve itself"
+        );
+        assert!(second.factorisations >= 1, "renewed beyond it: {second:?}");
     }
 
     fn krylov(chord: Option<f64>) -> JacobianUpdate {

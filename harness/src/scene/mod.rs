@@ -73,7 +73,8 @@
 //!                                #   up to 20 iterations; with jacobian-reuse: chord steps first;
 //!                                #   default 0 = off), krylov-refresh (5: refactorise for the next
 //!                                #   step after an FGMRES solve of more iterations), extrapolate
-//!                                #   (true or 1–3: start from the polynomial through the last states)
+//!                                #   (true or 1–3: start from the polynomial through the last states),
+//!                                #   chord-limit (5: a fresh LU after a step of more chord steps)
 //!
 //! [output]
 //! every = 10                     # VTK every N steps, or dt = 0.1 (time between outputs)
@@ -576,6 +577,10 @@ pub struct NewtonTable {
     /// (`TimeState::extrapolation_degree`), `false` or 0 none.
     #[serde(default, deserialize_with = "extrapolation_degree")]
     pub extrapolate: usize,
+    /// With `jacobian-reuse`: a time step that took more than this many chord steps leaves
+    /// its factorisation for a fresh one at the next step (`NewtonSettings::chord_limit`);
+    /// not given: renewed by the contraction test alone.
+    pub chord_limit: Option<usize>,
 }
 
 /// The highest degree `newton.extrapolate` accepts.
@@ -652,6 +657,7 @@ impl Default for NewtonTable {
             krylov: Self::default_krylov(),
             krylov_refresh: None,
             extrapolate: 0,
+            chord_limit: None,
         }
     }
 }

@@ -602,6 +602,7 @@ fn newton_settings(scene: &Scene, opts: &RunOptions) -> NewtonSettings {
         } else {
             JacobianUpdate::EveryStep
         },
+        chord_limit: n.chord_limit,
         ..NewtonSettings::default()
     }
 }

@@ -120,6 +120,9 @@ pub struct ShedConfig {
     /// Newton starts each step from the polynomial of this degree through the last states
     /// (`TimeState::extrapolation_degree`; `--extrapolate`). Default 1, the linear one.
     pub extrapolation_degree: usize,
+    /// Renew the factorisation after a time step with more chord steps than this
+    /// (`NewtonSettings::chord_limit`; `--chord-limit`). Default none.
+    pub chord_limit: Option<usize>,
 }
 
 impl ShedConfig {
@@ -134,6 +137,7 @@ impl ShedConfig {
             verbose: false,
             mesh: DfgChannelMesh::default(),
             extrapolation_degree: 1,
+            chord_limit: None,
         }
     }
 }
@@ -279,6 +283,7 @@ pub fn solve_level_with(cfg: &ShedConfig, progress: &Progress) -> Result<ShedVal
         abs_tol: 1e-8,
         rel_tol: 1e-12,
         jacobian,
+        chord_limit: cfg.chord_limit,
         ..NewtonSettings::default()
     };
     // the steady Re = 100 flow as initial state
@@ -454,15 +459,18 @@ fn interval(refv: &serde_json::Value, key: &str) -> [f64; 2] {
 /// Richardson's rule for a second-order scheme from the two smallest steps; with three the
 /// observed order in Δt of C_L,max is reported too (`order_dt_cl_max`, exact for steps in a
 /// constant ratio).
+/// `settings` gives the solver, Newton's settings, the mesh and the verbosity; its level and
+/// Δt are replaced by each run's.
 pub fn run(
     levels: Levels,
     dts: &[f64],
-    mesh: &DfgChannelMesh,
-    solver: &str,
-    jacobian: JacobianUpdate,
-    extrapolation_degree: usize,
-    verbose: bool,
+    settings: &ShedConfig,
 ) -> Result<SuiteResult, HarnessError> {
+    let (solver, jacobian, extrapolation_degree) = (
+        settings.solver.as_str(),
+        settings.jacobian,
+        settings.extrapolation_degree,
+    );
     let refv = reference("dfg-2d2.json")?;
     let (icd, icl, ist) = (
         interval(&refv, "cd_max"),
@@ -497,12 +505,9 @@ pub fn run(
     {
         pb.set_message(format!("level {level}, Δt = {dt}"));
         let cfg = ShedConfig {
-            solver: solver.to_string(),
-            jacobian,
-            verbose,
-            mesh: mesh.clone(),
-            extrapolation_degree,
-            ..ShedConfig::new(level, dt)
+            level,
+            dt,
+            ..settings.clone()
         };
         let v = solve_level_with(&cfg, &pb)?;
         let flags = [
@@ -536,7 +541,7 @@ pub fn run(
             solve_s: v.solve_s,
             force_s: v.force_s,
         };
-        if verbose {
+        if settings.verbose {
             pb.println(format!(
                 "dfg-2d2 level {level}: {}",
                 serde_json::Value::Object(crate::results::to_row(&row))
@@ -662,7 +667,13 @@ pub fn run(
              level-3 Δt → 0 value, the NGSolve peer and FeatFlow's finest Q2/P1 run agree on \
              it, while the 1996 interval is the participants' spread), C_D,max and St inside \
              their intervals.",
-            jacobian.describe()
+            match settings.chord_limit {
+                Some(limit) => format!(
+                    "{}, renewed after a step of more than {limit} chord steps",
+                    jacobian.describe()
+                ),
+                None => jacobian.describe(),
+            }
         ),
         ..Meta::default()
     });
@@ -793,9 +804,16 @@ impl Suite for Dfg2d2 {
         } else {
             o.dts.clone()
         };
-        let mesh = o.dfg_mesh.clone().unwrap_or_default();
-        let degree = o.extrapolation_degree.unwrap_or(1);
-        run(levels, &dts, &mesh, &o.solver, jacobian, degree, o.verbose)
+        let settings = ShedConfig {
+            solver: o.solver.clone(),
+            jacobian,
+            verbose: o.verbose,
+            mesh: o.dfg_mesh.clone().unwrap_or_default(),
+            extrapolation_degree: o.extrapolation_degree.unwrap_or(1),
+            chord_limit: o.chord_limit,
+            ..ShedConfig::new(levels.first, DEFAULT_DT)
+        };
+        run(levels, &dts, &settings)
     }
     /// Judged where the finest level has a Δt → 0 value (several Δt): C_L,max against the
     /// converged 0.9866 (relative 1e-3; the 1996 interval lies above what our runs, an

@@ -98,6 +98,9 @@ pub struct SuiteOptions {
     /// dfg-2d2: the degree of the extrapolation Newton starts each step from (None: the
     /// suite's, 1).
     pub extrapolation_degree: Option<usize>,
+    /// dfg-2d2: renew the factorisation after a time step with more chord steps than this
+    /// (`NewtonSettings::chord_limit`; None: the contraction test alone).
+    pub chord_limit: Option<usize>,
     /// The elastic model's settings that differ from the cylinder-shear defaults.
     pub elastic: ElasticOptions,
     /// Coarse mesh of the DFG suites.
@@ -125,6 +128,7 @@ impl Default for SuiteOptions {
             jacobian_reuse: None,
             krylov: None,
             extrapolation_degree: None,
+            chord_limit: None,
             elastic: ElasticOptions::default(),
             dfg_mesh: None,
             nested: true,
