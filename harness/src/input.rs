@@ -40,8 +40,8 @@ fn suite_problem(args: &VerifyChecks) -> Option<(f64, Fields)> {
     })
 }
 
-/// `eulerfsi verify`: `--quadrature`, `--jacobian-reuse`, `--extrapolate`, `--chord-limit`, `--dt` and the finest level
-/// (with `--dfg-mesh`) checked before the suite runs.
+/// `eulerfsi verify`: `--quadrature`, `--jacobian-reuse`, `--extrapolate`, `--chord-limit`,
+/// `--dt` and the finest level (with `--dfg-mesh`) checked before the suite runs.
 pub fn check_verify_args(args: &VerifyChecks) -> Result<(), String> {
     if !(1..=MAX_QUADRATURE).contains(&args.quadrature) {
         return Err(format!(
@@ -60,8 +60,8 @@ pub fn check_verify_args(args: &VerifyChecks) -> Result<(), String> {
         ));
     }
     if let Some(limit) = args.chord_limit {
-        // the suites that take it (dfg-2d2) reuse with ρ = 0.5 unless told otherwise
-        crate::scene::validate::check_chord_limit(limit, args.jacobian_reuse.unwrap_or(0.5))
+        // the suite that takes it (dfg-2d2) reuses its factorisation unless told otherwise
+        crate::scene::validate::check_chord_limit(limit, args.jacobian_reuse)
             .map_err(|m| format!("--chord-limit: {m}"))?;
     }
     if let Some(dt) = args.dt.iter().find(|dt| !(**dt > 0.0 && dt.is_finite())) {

@@ -332,8 +332,8 @@ pub struct NewtonSettings {
     /// invalid, so that the next solve (the next time step) starts from a fresh Jacobian.
     /// The contraction test alone renews a factorisation only once a chord step contracts
     /// by less than ρ, and as a flow drifts from the state it was factored at, the steps'
-    /// chord counts grow long before that (the dfg-2d2 flow at Δt = 0.005: 3, 4, 4, 5, …, 9,
-    /// 11 steps per time step between two factorisations); with the scaled factorisation of
+    /// chord counts grow long before that (the dfg-2d2 flow at level 2, Δt = 0.005: 3, 4, 4,
+    /// 5, …, 9, 11 chord steps per time step between two factorisations); with the scaled factorisation of
     /// the Fractional-Step-θ sub-steps ρ = 0.5 is never reached at all (dfg-2d2 scene, level
     /// 1, t ≤ 3: one factorisation for 900 sub-steps, 8.7 iterations each, 22.1 s; with a
     /// limit of 5, 67 factorisations and 4.1 iterations each, 16.3 s). Where the

@@ -1352,11 +1352,11 @@ fn run_flow(
     if let (InitialState::Steady { continuation }, None) = (&scene.initial, &resume) {
         // a one-off solve with the scene's tolerances, through the continuation's
         // viscosities to the scene's: chord steps while they contract by the scene's
-        // `jacobian-reuse`, exact Newton if that is 0; no Krylov. A chord step, one
-        // triangular solve and one residual, costs about a twentieth of a Jacobian and its
-        // factorisation (the dfg-2d2 scene at level 3 with `faer32+sc`: 36 ms against
-        // 0.75 s), and its start takes 7 factorisations and 18 chord steps, 2 of them
-        // discarded, instead of 14 factorisations: 6.4 s instead of 12.5 s
+        // `jacobian-reuse`, exact Newton if that is 0; no Krylov. A chord step costs one
+        // triangular solve and one residual, a factorisation about twenty triangular solves
+        // (`suites::dfg_2d2::STEADY_JACOBIAN`); the dfg-2d2 scene's start at level 3 with
+        // `faer32+sc` takes 7 factorisations and 18 chord steps, 2 of them discarded,
+        // instead of 14 factorisations: 6.4 s instead of 12.5 s
         let reuse = scene.file.newton.jacobian_reuse;
         pb.set_message("steady initial state");
         let force_at_t0 = force.as_ref().map(|f| move |p: [f64; 2]| f(p, t0));

@@ -201,16 +201,18 @@ fn check_newton(scene: &Scene) -> Result<(), SceneError> {
         }
     }
     if let Some(limit) = n.chord_limit {
-        check_chord_limit(limit, n.jacobian_reuse).map_err(|m| bad("newton.chord-limit", m))?;
+        check_chord_limit(limit, Some(n.jacobian_reuse))
+            .map_err(|m| bad("newton.chord-limit", m))?;
     }
     check_jacobian_reuse(n.jacobian_reuse).map_err(|m| bad("newton.jacobian-reuse", m))
 }
 
-/// `chord-limit`: at least one chord step, and chord steps at all (`jacobian-reuse` > 0).
-pub fn check_chord_limit(limit: usize, jacobian_reuse: f64) -> Result<(), String> {
+/// `chord-limit`: at least one chord step, and chord steps at all (`jacobian-reuse` > 0;
+/// `None`: not given, the default of a suite that reuses).
+pub fn check_chord_limit(limit: usize, jacobian_reuse: Option<f64>) -> Result<(), String> {
     if limit == 0 {
         Err("must be at least 1 (chord steps per time step), got 0".into())
-    } else if jacobian_reuse <= 0.0 {
+    } else if jacobian_reuse.is_some_and(|r| r <= 0.0) {
         Err("limits chord steps: it needs jacobian-reuse > 0".into())
     } else {
         Ok(())

@@ -57,9 +57,10 @@ pub const DEFAULT_DT: f64 = 0.01;
 pub const DEFAULT_JACOBIAN: JacobianUpdate = JacobianUpdate::WhileContracting { contraction: 0.5 };
 
 /// The steady start's Newton, whatever the stepping's: chord steps while ‖R‖ contracts by
-/// half (also with `--jacobian-reuse 0`, which sets the stepping's). A chord step, one
-/// triangular solve and one residual, costs about a twentieth of a Jacobian and its
-/// factorisation (36 ms against 0.75 s at level 3 with `faer32+sc`), so even slow ones pay:
+/// half (also with `--jacobian-reuse 0`, which sets the stepping's). A chord step costs one
+/// triangular solve and one residual, a factorisation about twenty triangular solves (level
+/// 3, `faer32+sc`, `--jacobian-reuse 0.3`: 161 s for 5,218 solves, 76.7 s for 122
+/// factorisations), so even slow chord steps pay:
 /// at level 3 (`faer32+sc`, the dfg-2d2 scene's same start) the three continuation solves take
 /// 7 factorisations and 18 chord steps (2 of them discarded), 6.4 s, against 14
 /// factorisations and 12.5 s with exact Newton.

@@ -217,6 +217,31 @@ impl Assembler {
         }
     }
 
+    /// Gathers x and `old` for cell `c` into the scratch vectors and evaluates the kernel's
+    /// `terms` into `r_loc` (and `j_loc`), both zeroed first.
+    #[allow(clippy::too_many_arguments)]
+    fn evaluate_cell(
+        &self,
+        kernel: &dyn CellKernel,
+        c: usize,
+        x: &[f64],
+        old: &[f64],
+        terms: Terms,
+        x_loc: &mut Vec<f64>,
+        old_loc: &mut Vec<f64>,
+        r_loc: &mut [f64],
+        j_loc: Option<&mut [f64]>,
+    ) {
+        self.gather(c, x, x_loc);
+        self.gather(c, old, old_loc);
+        r_loc.iter_mut().for_each(|v| *v = 0.0);
+        let mut jac = j_loc;
+        if let Some(j) = jac.as_deref_mut() {
+            j.iter_mut().for_each(|v| *v = 0.0);
+        }
+        kernel.evaluate(&self.context(c, old_loc, terms), x_loc, r_loc, jac);
+    }
+
     /// Gathers the local values of `global` for cell `c` (nothing when `global` is empty).
     fn gather(&self, c: usize, global: &[f64], local: &mut Vec<f64>) {
         local.clear();
@@ -277,24 +302,13 @@ impl Assembler {
             "cells in increasing order"
         );
         r.iter_mut().for_each(|v| *v = 0.0);
-        let mut x_loc = vec![0.0; nloc];
+        let (mut x_loc, mut old_loc) = (Vec::with_capacity(nloc), Vec::with_capacity(nloc));
         let mut r_loc = vec![0.0; nloc];
-        let mut old_loc = Vec::with_capacity(nloc);
         for &c in cells {
-            let ld = self.cell_dofs(c);
-            for (k, &g) in ld.iter().enumerate() {
-                x_loc[k] = x[g];
-            }
-            self.gather(c, old, &mut old_loc);
-            r_loc.iter_mut().for_each(|v| *v = 0.0);
-            kernel.evaluate(
-                &self.context(c, &old_loc, Terms::All),
-                &x_loc,
-                &mut r_loc,
-                None,
-            );
-            for (k, &g) in ld.iter().enumerate() {
-                r[g] += r_loc[k];
+            let (xl, ol) = (&mut x_loc, &mut old_loc);
+            self.evaluate_cell(kernel, c, x, old, Terms::All, xl, ol, &mut r_loc, None);
+            for (&g, v) in self.cell_dofs(c).iter().zip(&r_loc) {
+                r[g] += v;
             }
         }
     }
@@ -372,14 +386,18 @@ impl Assembler {
                 let evaluate = |(k, (r_loc, j_loc)): (usize, (&mut [f64], &mut [f64])),
                                 x_loc: &mut Vec<f64>,
                                 old_loc: &mut Vec<f64>| {
-                    let c = first + k;
-                    x_loc.clear();
-                    x_loc.extend(self.cell_dofs(c).iter().map(|&g| x[g]));
-                    self.gather(c, old, old_loc);
-                    r_loc.iter_mut().for_each(|v| *v = 0.0);
-                    j_loc.iter_mut().for_each(|v| *v = 0.0);
                     let jac = want_jacobian.then_some(j_loc);
-                    kernel.evaluate(&self.context(c, old_loc, terms), x_loc, r_loc, jac);
+                    self.evaluate_cell(
+                        kernel,
+                        first + k,
+                        x,
+                        old,
+                        terms,
+                        x_loc,
+                        old_loc,
+                        r_loc,
+                        jac,
+                    );
                 };
                 let scratch = || (Vec::with_capacity(nloc), Vec::with_capacity(nloc));
                 let r_cells = r_buf[..cells * nloc].par_chunks_mut(nloc);
@@ -409,21 +427,14 @@ impl Assembler {
             }
             return;
         }
-        let mut x_loc = vec![0.0; nloc];
+        let (mut x_loc, mut old_loc) = (Vec::with_capacity(nloc), Vec::with_capacity(nloc));
         let mut r_loc = vec![0.0; nloc];
         let mut j_loc = vec![0.0; jlen];
-        let mut old_loc = Vec::with_capacity(nloc);
         for c in 0..nc {
-            let ld = self.cell_dofs(c);
-            for (k, &g) in ld.iter().enumerate() {
-                x_loc[k] = x[g];
-            }
-            self.gather(c, old, &mut old_loc);
-            r_loc.iter_mut().for_each(|v| *v = 0.0);
-            j_loc.iter_mut().for_each(|v| *v = 0.0);
             let jac = want_jacobian.then_some(j_loc.as_mut_slice());
-            kernel.evaluate(&self.context(c, &old_loc, terms), &x_loc, &mut r_loc, jac);
-            sink(c, ld, &r_loc, &j_loc);
+            let (xl, ol) = (&mut x_loc, &mut old_loc);
+            self.evaluate_cell(kernel, c, x, old, terms, xl, ol, &mut r_loc, jac);
+            sink(c, self.cell_dofs(c), &r_loc, &j_loc);
         }
     }
 
@@ -544,6 +555,19 @@ pub(crate) fn relative_fd_mismatch(
     (worst / scale, r)
 }
 
+/// A non-trivial state x and old state of `n` unknowns for the assembly tests (values of
+/// both signs, no pattern that a kernel could cancel).
+#[cfg(test)]
+pub(crate) fn sample_states(n: usize) -> (Vec<f64>, Vec<f64>) {
+    let x = (0..n)
+        .map(|i| ((i * 37 % 101) as f64 - 50.0) * 0.013)
+        .collect();
+    let old = (0..n)
+        .map(|i| ((i * 11 % 29) as f64 - 14.0) * 0.07)
+        .collect();
+    (x, old)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -563,12 +587,7 @@ mod tests {
         let mut asm = Assembler::new(&mesh, dofs, QuadratureRule::gauss_square(3));
         let n = asm.n_dofs();
         asm.set_constrained(&[0, 7, n / 2]);
-        let x: Vec<f64> = (0..n)
-            .map(|i| ((i * 37 % 101) as f64 - 50.0) * 0.013)
-            .collect();
-        let old: Vec<f64> = (0..n)
-            .map(|i| ((i * 11 % 29) as f64 - 14.0) * 0.07)
-            .collect();
+        let (x, old) = sample_states(n);
         let f = |p: [f64; 2]| [p[0].sin(), p[1] * p[0]];
         let steady = NavierStokes::steady(0.01, true, ViscousForm::Symmetric, Some(&f));
         let theta_step = NavierStokes {
@@ -626,12 +645,7 @@ mod tests {
         let mut asm = Assembler::new(&mesh, dofs, QuadratureRule::gauss_square(3));
         let n = asm.n_dofs();
         asm.set_constrained(&[0, 7, n / 2]);
-        let x: Vec<f64> = (0..n)
-            .map(|i| ((i * 37 % 101) as f64 - 50.0) * 0.013)
-            .collect();
-        let old: Vec<f64> = (0..n)
-            .map(|i| ((i * 11 % 29) as f64 - 14.0) * 0.07)
-            .collect();
+        let (x, old) = sample_states(n);
         let f = |p: [f64; 2]| [p[0].sin(), p[1] * p[0]];
         let g = |p: [f64; 2]| [p[1].cos(), -p[0]];
         for (theta, inv_dt, viscous, convection) in [

@@ -88,12 +88,7 @@ mod tests {
         let dofs = DofMap::new(&mesh, &FieldSet::flow());
         let asm = Assembler::new(&mesh, dofs, QuadratureRule::gauss_square(3));
         let n = asm.n_dofs();
-        let x: Vec<f64> = (0..n)
-            .map(|i| ((i * 37 % 101) as f64 - 50.0) * 0.013)
-            .collect();
-        let old: Vec<f64> = (0..n)
-            .map(|i| ((i * 11 % 29) as f64 - 14.0) * 0.07)
-            .collect();
+        let (x, old) = crate::fem::assembly::sample_states(n);
         let theta_step = NavierStokes {
             theta: 0.5,
             inv_dt: 100.0,
