@@ -32,6 +32,9 @@
 //!   65; for Q2/P1disc Turek 1999, "Efficient solvers for incompressible flow problems",
 //!   §3.2, the "full" Vanka variant). Forward sweeps before the coarse correction, backward
 //!   ones after.
+//! * Numbering: every level's dofs in the order the forward sweep first visits them
+//!   ([`Hierarchy::renumbered`]), so that a cell's rows gather x from nearby memory; the
+//!   caller's matrix and vectors are renumbered on the way in and back on the way out.
 //! * Coarsest level: sparse LU (faer).
 //! * Cycle: V or W; used stand-alone ([`MgMode::Cycles`]) or as the preconditioner of
 //!   restarted FGMRES ([`MgMode::Fgmres`], `linsolve::krylov`).
@@ -212,6 +215,15 @@ impl<T: Copy + Into<f64>> Csr<T> {
 }
 
 impl Csr<f64> {
+    /// The matrix with row i moved to `rows[i]` and column j to `cols[j]`.
+    fn permuted(&self, rows: &[u32], cols: &[u32]) -> Self {
+        let mut out = vec![Vec::new(); self.n_rows()];
+        for (i, &ni) in rows.iter().enumerate() {
+            out[ni as usize] = self.row(i).map(|(j, v)| (cols[j] as usize, v)).collect();
+        }
+        Csr::from_rows(self.n_cols, out)
+    }
+
     fn from_rows(n_cols: usize, rows: Vec<Vec<(usize, f64)>>) -> Self {
         assert!(u32::try_from(n_cols).is_ok(), "{n_cols} columns");
         let mut m = Csr {
@@ -297,6 +309,37 @@ impl LevelLayout {
     fn nloc(&self) -> usize {
         self.cell_dofs.len() / self.n_cells().max(1)
     }
+}
+
+/// The new index of each dof of a level when numbered in the order of first visit by a
+/// forward sweep over its cells: a cell's Q2 nodes in their local order, all Q2 fields of
+/// a node together, then the cell's P1disc dofs (see [`Hierarchy::renumbered`]).
+fn sweep_order(lay: &LevelLayout) -> Vec<u32> {
+    assert!(u32::try_from(lay.n_dofs).is_ok(), "{} dofs", lay.n_dofs);
+    let mut order = vec![u32::MAX; lay.n_dofs];
+    let mut next = 0u32;
+    let mut visit = |d: usize| {
+        if order[d] == u32::MAX {
+            order[d] = next;
+            next += 1;
+        }
+    };
+    for (c, q) in lay.cell_q2.iter().enumerate() {
+        for &n in q {
+            for &(kind, o) in &lay.fields {
+                if kind == FieldKind::Q2 {
+                    visit(o + n);
+                }
+            }
+        }
+        for &(kind, o) in &lay.fields {
+            if kind == FieldKind::P1Disc {
+                (0..3).for_each(|j| visit(o + 3 * c + j));
+            }
+        }
+    }
+    assert_eq!(next as usize, lay.n_dofs, "every dof belongs to a cell");
+    order
 }
 
 /// The coarse cells of `fine` (groups of four children, `QuadMesh::refine`'s numbering), the
@@ -551,6 +594,37 @@ impl Hierarchy {
         }
     }
 
+    /// The same hierarchy with every level's dofs in the order the Vanka sweep visits them
+    /// ([`sweep_order`]), and for each dof of the finest level its new index.
+    ///
+    /// A dof map numbers the dofs field by field and the nodes vertices first, then edges,
+    /// then cell centres, each in the order refinement made them: the dofs of one cell of a
+    /// fine mesh lie far apart in x, and the rows of a sweep gather x from all over it,
+    /// which misses the caches once x outgrows them. Numbered by first visit, a cell's dofs
+    /// and its neighbours' are mostly neighbours in x (the cell order is that of the
+    /// refinement, a quadtree order): the cache-aware numbering of hardware-oriented
+    /// multigrid (Douglas, Hu, Kowarschik, Rüde & Weiss 2000, "Cache optimization for
+    /// structured and unstructured grid multigrid", ETNA 10; Turek, Becker & Kilian 2006,
+    /// "Hardware-oriented numerics and concepts for PDE software", Future Gener. Comput.
+    /// Syst. 22). A single level is the coarse LU alone, which orders itself: it is not
+    /// renumbered ([`Multigrid::new`]).
+    fn renumbered(mut self) -> (Self, Vec<u32>) {
+        let orders: Vec<Vec<u32>> = self.levels.iter().map(sweep_order).collect();
+        for (lay, order) in self.levels.iter_mut().zip(&orders) {
+            for d in lay.cell_dofs.iter_mut() {
+                *d = order[*d] as usize;
+            }
+        }
+        for l in 0..self.p.len() {
+            let (fine, coarse) = (&orders[l], &orders[l + 1]);
+            self.p[l] = self.p[l].permuted(fine, coarse);
+            self.pt[l] = self.p[l].transpose();
+            self.sources[l] = self.sources[l].permuted(coarse, fine);
+        }
+        let fine = orders.into_iter().next().expect("a finest level");
+        (self, fine)
+    }
+
     /// Number of levels (1: no coarsening possible, the multigrid is the coarse LU).
     pub fn n_levels(&self) -> usize {
         self.levels.len()
@@ -585,6 +659,36 @@ struct LevelOperator {
     source: Vec<u32>,
 }
 
+/// A renumbering of the unknowns ([`Hierarchy::renumbered`]), applied to a matrix' rows and
+/// columns alike.
+#[derive(Debug, Clone)]
+struct Renumbering {
+    /// The new index of each old one.
+    new: Vec<u32>,
+    /// The old index of each new one.
+    old: Vec<u32>,
+}
+
+impl Renumbering {
+    fn new(new: Vec<u32>) -> Self {
+        let mut old = vec![0u32; new.len()];
+        for (i, &n) in new.iter().enumerate() {
+            old[n as usize] = i as u32;
+        }
+        Self { new, old }
+    }
+}
+
+/// The new index of `i` (`i` itself without a renumbering).
+fn new_index(r: Option<&Renumbering>, i: usize) -> usize {
+    r.map_or(i, |r| r.new[i] as usize)
+}
+
+/// The old index of `i` (`i` itself without a renumbering).
+fn old_index(r: Option<&Renumbering>, i: usize) -> usize {
+    r.map_or(i, |r| r.old[i] as usize)
+}
+
 /// CSC → CSR with the values rounded to single precision and the stored zeros left out: the
 /// level matrices the cycle streams ([`LevelOperator::a`]), built straight from the CSC so
 /// that no double-precision copy of the (largest, finest) matrix is made only to be rounded.
@@ -598,13 +702,15 @@ struct LevelOperator {
 /// --smooth 1`, one thread), setup and solve with the zeros and without: level 7 0.52 and
 /// 1.41 s against 0.41 and 1.08 s, level 8 2.09 and 5.73 s against 1.74 and 4.53 s, the same
 /// 10 iterations.
-fn to_csr_single(a: &CscMatrix) -> (Csr<f32>, Vec<u32>) {
+///
+/// With a renumbering the CSR is of P A Pᵀ, its columns in increasing (new) order.
+fn to_csr_single(a: &CscMatrix, renumbering: Option<&Renumbering>) -> (Csr<f32>, Vec<u32>) {
     let n = a.n();
     let (cp, ri) = (a.pattern.col_ptr(), a.pattern.row_idx());
     let mut ptr = vec![0usize; n + 1];
     for (&i, &v) in ri.iter().zip(&a.values) {
         if v != 0.0 {
-            ptr[i + 1] += 1;
+            ptr[new_index(renumbering, i) + 1] += 1;
         }
     }
     for i in 0..n {
@@ -617,13 +723,14 @@ fn to_csr_single(a: &CscMatrix) -> (Csr<f32>, Vec<u32>) {
     let mut idx = vec![0u32; nnz];
     let mut val = vec![0.0f32; nnz];
     let mut source = vec![0u32; nnz];
-    for j in 0..n {
+    for jn in 0..n {
+        let j = old_index(renumbering, jn);
         for k in cp[j]..cp[j + 1] {
             if a.values[k] == 0.0 {
                 continue;
             }
-            let i = ri[k];
-            idx[next[i]] = j as u32;
+            let i = new_index(renumbering, ri[k]);
+            idx[next[i]] = jn as u32;
             val[next[i]] = a.values[k] as f32;
             source[next[i]] = k as u32;
             next[i] += 1;
@@ -683,7 +790,8 @@ fn constrained_rows(a: &CscMatrix) -> Vec<bool> {
 }
 
 /// Pᵀ A P with the prolongation truncated at constrained fine rows and coarse columns;
-/// identity rows and columns for the constrained coarse dofs.
+/// identity rows and columns for the constrained coarse dofs. With a renumbering, A is read
+/// as the renumbered matrix (the numbering of P, `cf`, `cc` and the product).
 ///
 /// The structural product and its values come in one pass (a symbolic pass and then a
 /// numeric one would stream A and P twice). Masked products are kept as explicit zeros, so
@@ -692,6 +800,7 @@ fn constrained_rows(a: &CscMatrix) -> Vec<bool> {
 /// LU keeps its symbolic analysis.
 fn galerkin(
     a: &CscMatrix,
+    renumbering: Option<&Renumbering>,
     cf: &[bool],
     p: &Csr,
     pt: &Csr,
@@ -715,8 +824,9 @@ fn galerkin(
         // column j of A P (fine rows), zero where masked
         for (i_f, w) in pt.row(j) {
             let w = if cf[i_f] || cc[j] { 0.0 } else { w };
-            for k in acp[i_f]..acp[i_f + 1] {
-                let r = ari[k];
+            let col = old_index(renumbering, i_f);
+            for k in acp[col]..acp[col + 1] {
+                let r = new_index(renumbering, ari[k]);
                 if mark[r] != j {
                     mark[r] = j;
                     acc[r] = 0.0;
@@ -864,6 +974,36 @@ impl Levels {
         Ok(())
     }
 
+    /// v ← C v: one cycle on the finest level from a zero start, for the right-hand side v
+    /// and with the result in the caller's numbering; `b` and `x` are the buffers of the
+    /// renumbered right-hand side and result.
+    fn apply_cycle(
+        &self,
+        coarse_lu: &mut FaerLu,
+        work: &mut [CycleWork],
+        renumbering: Option<&Renumbering>,
+        v: &mut [f64],
+        b: &mut Vec<f64>,
+        x: &mut Vec<f64>,
+    ) -> Result<(), LinearSolverError> {
+        b.clear();
+        match renumbering {
+            Some(r) => b.extend(r.old.iter().map(|&i| v[i as usize])),
+            None => b.extend_from_slice(v),
+        }
+        x.clear();
+        x.resize(v.len(), 0.0);
+        self.cycle(coarse_lu, work, 0, x, b)?;
+        match renumbering {
+            Some(r) => v
+                .iter_mut()
+                .zip(&r.new)
+                .for_each(|(e, &n)| *e = x[n as usize]),
+            None => v.copy_from_slice(x),
+        }
+        Ok(())
+    }
+
     /// The inverses of the cells' local blocks of a level's matrix.
     ///
     /// Stored in single precision: applying them is most of a sweep's time and is bound by
@@ -1004,6 +1144,13 @@ pub struct Multigrid {
     target_residual: Option<f64>,
     /// The right-hand side of [`LinearSolver::precondition`]'s cycle.
     cycle_rhs: Vec<f64>,
+    /// The cycle's solution in [`LinearSolver::precondition`], in the levels' numbering.
+    cycle_x: Vec<f64>,
+    /// From the caller's numbering of the unknowns to the levels' ([`Hierarchy::renumbered`]);
+    /// `None` for a single level. The caller's matrix and vectors stay in theirs: the level
+    /// operators are built renumbered, and every cycle renumbers its right-hand side and its
+    /// result.
+    renumbering: Option<Renumbering>,
 }
 
 /// The smallest relative residual a solve is asked for, whatever the caller's target: about
@@ -1012,9 +1159,22 @@ const MIN_REL_TOL: f64 = 1e-13;
 
 impl Multigrid {
     pub fn new(dofs: &DofMap, settings: MultigridSettings) -> Self {
+        Self::with_numbering(dofs, settings, true)
+    }
+
+    /// With the levels renumbered in the sweep order ([`Hierarchy::renumbered`]) or in the
+    /// dof map's numbering (to compare the two).
+    fn with_numbering(dofs: &DofMap, settings: MultigridSettings, renumber: bool) -> Self {
+        let hierarchy = Hierarchy::from_dofmap(dofs, settings.coarsest_cells);
+        let (hierarchy, renumbering) = if renumber && hierarchy.n_levels() > 1 {
+            let (h, order) = hierarchy.renumbered();
+            (h, Some(Renumbering::new(order)))
+        } else {
+            (hierarchy, None)
+        };
         Self {
             levels: Levels {
-                hierarchy: Hierarchy::from_dofmap(dofs, settings.coarsest_cells),
+                hierarchy,
                 settings,
                 ops: Vec::new(),
             },
@@ -1027,6 +1187,8 @@ impl Multigrid {
             last_history: Vec::new(),
             target_residual: None,
             cycle_rhs: Vec::new(),
+            cycle_x: Vec::new(),
+            renumbering,
         }
     }
 
@@ -1075,7 +1237,10 @@ impl LinearSolver for Multigrid {
         // until this one succeeds there is none (a failed setup leaves no solver)
         let mut old = std::mem::take(&mut self.levels.ops).into_iter();
         let old_fine = self.fine.take();
+        // the fine matrix in the levels' numbering (the coarse ones are made in it)
+        let renumbering = self.renumbering.as_ref();
         let mut level_operator = |l: usize, m: &CscMatrix, constrained: Vec<bool>| {
+            let r = if l == 0 { renumbering } else { None };
             let (a, source, mut local_inv) = match old.next() {
                 Some(mut op) => {
                     if Arc::ptr_eq(&op.pattern, &m.pattern)
@@ -1083,13 +1248,13 @@ impl LinearSolver for Multigrid {
                     {
                         (op.a, op.source, op.local_inv)
                     } else {
-                        let (a, source) = to_csr_single(m);
+                        let (a, source) = to_csr_single(m, r);
                         // the inverses' buffer serves whatever the matrix' structure
                         (a, source, op.local_inv)
                     }
                 }
                 None => {
-                    let (a, source) = to_csr_single(m);
+                    let (a, source) = to_csr_single(m, r);
                     (a, source, Vec::new())
                 }
             };
@@ -1106,7 +1271,10 @@ impl LinearSolver for Multigrid {
                 source,
             })
         };
-        let constrained = constrained_rows(a);
+        let mut constrained = constrained_rows(a);
+        if let Some(r) = renumbering {
+            constrained = (0..a.n()).map(|i| constrained[r.old[i] as usize]).collect();
+        }
         let mut ops = vec![level_operator(0, a, constrained)?];
         let mut coarse_csc: Option<CscMatrix> = None;
         for l in 0..nl - 1 {
@@ -1117,6 +1285,7 @@ impl LinearSolver for Multigrid {
                 .collect();
             let m = galerkin(
                 coarse_csc.as_ref().unwrap_or(a),
+                if l == 0 { renumbering } else { None },
                 cf,
                 &h.p[l],
                 &h.pt[l],
@@ -1165,6 +1334,8 @@ impl LinearSolver for Multigrid {
             None => settings.rel_tol * bnorm,
         };
         let levels = &self.levels;
+        let renumbering = self.renumbering.as_ref();
+        let (cycle_b, cycle_x) = (&mut self.cycle_rhs, &mut self.cycle_x);
         let lu = &mut self.coarse_lu;
         let work = &mut self.work;
         work.resize(levels.hierarchy.n_levels(), CycleWork::default());
@@ -1186,8 +1357,8 @@ impl LinearSolver for Multigrid {
                         if k == settings.max_iterations {
                             break Err(k);
                         }
-                        e.iter_mut().for_each(|v| *v = 0.0);
-                        levels.cycle(lu, work, 0, &mut e, &r)?;
+                        e.copy_from_slice(&r);
+                        levels.apply_cycle(lu, work, renumbering, &mut e, cycle_b, cycle_x)?;
                         x.iter_mut().zip(&e).for_each(|(x, e)| *x += e);
                         k += 1;
                         fine.mul_vec(&x, &mut ax);
@@ -1206,14 +1377,10 @@ impl LinearSolver for Multigrid {
                     }
                 }
                 MgMode::Fgmres => {
-                    let mut bv = Vec::with_capacity(b.len());
                     let out = fgmres(
                         &|v, y| fine.mul_vec(v, y),
                         &mut |v: &mut [f64]| {
-                            bv.clear();
-                            bv.extend_from_slice(v);
-                            v.iter_mut().for_each(|e| *e = 0.0);
-                            levels.cycle(lu, work, 0, v, &bv)
+                            levels.apply_cycle(lu, work, renumbering, v, cycle_b, cycle_x)
                         },
                         &b,
                         &mut x,
@@ -1273,12 +1440,16 @@ impl LinearSolver for Multigrid {
         }
         self.work
             .resize(self.levels.hierarchy.n_levels(), CycleWork::default());
-        // the cycle's right-hand side in a kept buffer: this runs once per FGMRES iteration
-        self.cycle_rhs.clear();
-        self.cycle_rhs.extend_from_slice(v);
-        v.iter_mut().for_each(|e| *e = 0.0);
-        self.levels
-            .cycle(&mut self.coarse_lu, &mut self.work, 0, v, &self.cycle_rhs)
+        // the cycle's right-hand side and result in kept buffers: this runs once per FGMRES
+        // iteration
+        self.levels.apply_cycle(
+            &mut self.coarse_lu,
+            &mut self.work,
+            self.renumbering.as_ref(),
+            v,
+            &mut self.cycle_rhs,
+            &mut self.cycle_x,
+        )
     }
 }
 
@@ -1338,6 +1509,94 @@ mod tests {
                 );
             }
         }
+        // the same in the sweep order: the renumbered P is P with its rows and columns moved
+        let orders: Vec<Vec<u32>> = h.levels.iter().map(sweep_order).collect();
+        let (r, fine_order) = h.clone().renumbered();
+        assert_eq!(fine_order, orders[0]);
+        for l in 0..h.n_levels() - 1 {
+            let (mut fine, mut coarse) = (
+                vec![0.0; h.levels[l].n_dofs],
+                vec![0.0; h.levels[l + 1].n_dofs],
+            );
+            for (i, v) in interpolant(&h.levels[l]).into_iter().enumerate() {
+                fine[orders[l][i] as usize] = v;
+            }
+            for (i, v) in interpolant(&h.levels[l + 1]).into_iter().enumerate() {
+                coarse[orders[l + 1][i] as usize] = v;
+            }
+            for (i, want) in fine.iter().enumerate() {
+                let got: f64 = r.p[l].row(i).map(|(j, w)| w * coarse[j]).sum();
+                assert!((got - want).abs() < 1e-12, "renumbered level {l}, dof {i}");
+            }
+        }
+    }
+
+    /// The renumbering changes the cycle by rounding only: one W(1,1) cycle and a whole
+    /// FGMRES solve agree with those in the dof map's numbering, on Stokes and on
+    /// Navier–Stokes.
+    #[test]
+    fn the_renumbered_levels_give_the_same_cycle_and_solution() {
+        for ns in [false, true] {
+            let (dofs, a, b) = system(4, ns, true);
+            // three levels: 256, 64 and 16 cells
+            let settings = MultigridSettings {
+                coarsest_cells: 16,
+                ..settings_by_name("mg-w1").unwrap()
+            };
+            let mut plain = Multigrid::with_numbering(&dofs, settings, false);
+            let mut renumbered = Multigrid::new(&dofs, settings);
+            assert!(plain.renumbering.is_none() && renumbered.renumbering.is_some());
+            plain.factor(&a).unwrap();
+            renumbered.factor(&a).unwrap();
+            let (mut c1, mut c2) = (b.clone(), b.clone());
+            plain.precondition(&mut c1).unwrap();
+            renumbered.precondition(&mut c2).unwrap();
+            // the same single-precision values, summed in another order: 1.1e-14 and 2.8e-15
+            // relative for the cycle, 2.5e-14 and 2.5e-15 for the solution
+            assert!(
+                rel_diff(&c1, &c2) < 1e-12,
+                "ns {ns}: cycles differ by {:e}",
+                rel_diff(&c1, &c2)
+            );
+            let (mut x1, mut x2) = (b.clone(), b.clone());
+            plain.solve_in_place(&mut x1).unwrap();
+            renumbered.solve_in_place(&mut x2).unwrap();
+            assert!(
+                rel_diff(&x1, &x2) < 1e-12,
+                "ns {ns}: solutions differ by {:e}",
+                rel_diff(&x1, &x2)
+            );
+            assert_eq!(plain.last_iterations, renumbered.last_iterations, "ns {ns}");
+        }
+    }
+
+    /// The sweep order is a permutation that numbers the dofs of each cell, from the first,
+    /// before any dof first met in a later cell.
+    #[test]
+    fn the_sweep_order_numbers_the_dofs_by_first_visit() {
+        let mesh = QuadMesh::unit_square(3);
+        let dofs = DofMap::new(&mesh, &FieldSet::fluid_solid(true));
+        let lay = LevelLayout::from_dofmap(&dofs);
+        let order = sweep_order(&lay);
+        let mut seen = vec![false; lay.n_dofs];
+        for &n in &order {
+            assert!(!std::mem::replace(&mut seen[n as usize], true), "{n} twice");
+        }
+        let nloc = lay.nloc();
+        let mut highest = 0;
+        for c in 0..lay.n_cells() {
+            let cell = &lay.cell_dofs[c * nloc..(c + 1) * nloc];
+            let new = cell.iter().map(|&d| order[d]).max().expect("dofs") as usize;
+            // new dofs of cell c come right after those of the cells before it
+            assert!(new < highest + nloc + 1, "cell {c}");
+            highest = highest.max(new);
+        }
+        let first: Vec<u32> = lay.cell_dofs[..nloc].iter().map(|&d| order[d]).collect();
+        let mut sorted = first.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..nloc as u32).collect::<Vec<_>>());
+        // a Q2 node's fields are neighbours: u1 and u2 of the first node
+        assert_eq!((first[0], first[9]), (0, 1));
     }
 
     #[test]
