@@ -283,8 +283,9 @@ pub fn cell_blocks(dofs: &DofMap) -> CellBlocks {
 /// The linear solver called `name` for systems on `dofs`: a back end of
 /// [`crate::linsolve::available_solvers`], with `+sc` for the static condensation of the Q2
 /// cell-centre dofs (e.g. `faer+sc`). `faer` orders by the nested dissection of the mesh's
-/// cells ([`DofNodes`]), computed once for the solver's whole life. `mg`, `mg-w`, `mg-w1` and
-/// `mg-cycles` are the geometric multigrid on the mesh's refinement levels ([`multigrid`]).
+/// cells ([`DofNodes`]), computed once for the solver's whole life. `mg`, `mg-w`, `mg-w1`,
+/// `mg-cycles` and `mg-elastic` are the geometric multigrid on the mesh's refinement levels
+/// ([`multigrid`]).
 pub fn linear_solver(
     name: &str,
     dofs: &DofMap,

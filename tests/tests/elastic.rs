@@ -200,3 +200,47 @@ fn newton_krylov_keeps_the_factorisation_when_the_inflow_nodes_change() {
         assert!((a - b).abs() <= 1e-6 * a.abs().max(1e-3), "{k}: {a} vs {b}");
     }
 }
+
+/// The elastic model's multigrid (`mg-elastic`: FGMRES with a W(2,2)-cycle of damped Vanka
+/// steps) solves the first cylinder-shear step at level 6 (three levels) as the LU does: the
+/// same state within Newton's tolerance, in at most 8 FGMRES iterations per Newton step
+/// (measured: 15 over 3 Newton steps, the states 2.5e-9 apart where max |x| = 125; the
+/// undamped V(2,2)-cycle of `mg` took 58 iterations).
+#[test]
+fn the_damped_multigrid_solves_a_cylinder_shear_step_as_the_lu_does() {
+    use eulerfsi::newton::{Forcing, JacobianUpdate};
+    let step = |solver: &str| {
+        let scene = CylinderShear::new(&CylinderShearConfig {
+            level: 6,
+            solver: solver.into(),
+            jacobian_reuse: 0.0,
+            ..CylinderShearConfig::default()
+        })
+        .unwrap();
+        let mut problem = scene.problem();
+        problem.newton.jacobian = JacobianUpdate::EveryStep;
+        problem.newton.forcing = Forcing::Fixed(1e-8);
+        let mut state = problem.start(&scene.mesh, 0.0).unwrap();
+        let mut lin = eulerfsi_harness::common::make_solver(solver, state.dofs()).unwrap();
+        let reports = scene.step(&problem, &mut state, lin.as_mut()).unwrap();
+        let newton: usize = reports.iter().map(|r| r.iterations).sum();
+        let linear: usize = reports.iter().map(|r| r.linear_iterations).sum();
+        (state.base.x.clone(), newton, linear)
+    };
+    let (x_lu, _, _) = step("faer+sc");
+    let (x_mg, newton, linear) = step("mg-elastic");
+    assert!(
+        linear <= 8 * newton,
+        "{linear} FGMRES iterations in {newton} Newton steps"
+    );
+    let diff = x_lu
+        .iter()
+        .zip(&x_mg)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let scale = x_lu.iter().map(|a| a.abs()).fold(0.0, f64::max);
+    assert!(
+        diff <= 1e-8 * scale,
+        "max |x_LU − x_MG| = {diff:e} (max |x| {scale:e})"
+    );
+}

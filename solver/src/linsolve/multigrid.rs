@@ -113,7 +113,8 @@ impl Default for MultigridSettings {
 
 /// The solver names of the multigrid (`crate::discretisation::linear_solver`): `mg` is FGMRES
 /// preconditioned by one V(2,2)-cycle, `mg-w` by one W(2,2)-cycle, `mg-w1` by one
-/// W(1,1)-cycle, `mg-cycles` the V-cycles alone.
+/// W(1,1)-cycle, `mg-cycles` the V-cycles alone, `mg-elastic` by one damped W(2,2)-cycle
+/// (below).
 ///
 /// The W-cycle is what keeps the iteration count level-independent on the all-Dirichlet
 /// Stokes problem, whose pinned pressure the V-cycle corrects ever worse (FGMRES to 1e-8,
@@ -133,7 +134,28 @@ impl Default for MultigridSettings {
 /// there (`eulerfsi scaling-cell --problem mms-ns --solver mg-w|mg-w1 --level 5|6`: 6.6, 6.0
 /// and 8.8, 8.2 FGMRES iterations per Newton step), the V(2,2) `mg` in 6.6–7.8 up to
 /// level 8.
-pub const NAMES: [&str; 4] = ["mg", "mg-w", "mg-w1", "mg-cycles"];
+///
+/// `mg-elastic` is the elastic model's (u, p, B, φ in one system): a W(2,2)-cycle whose
+/// Vanka steps are damped by ω = 0.6, coarsened to 1024 cells. Undamped, a second sweep makes
+/// the cycle worse there, not better, and the cycle of the coarse Galerkin operators of the
+/// B transport fails from level 7. One cylinder-shear Crank–Nicolson step, exact Newton,
+/// FGMRES iterations over its 3 Newton steps (`eulerfsi scaling-cell --problem
+/// cylinder-shear --level L --solver S`, the other settings varied by a temporary change):
+///
+/// | cycle | ω | coarsest cells | level 5 | level 6 | level 7 |
+/// |---|---|---|---|---|---|
+/// | V(2,2) (`mg`) | 1 | 256 | 38 | 58 | no convergence |
+/// | V(2,2) | 0.8 / 0.6 | 256 | 45 / 21 | — / 24 | — / no convergence |
+/// | W(1,1) (`mg-w1`) | 1 / 0.8 | 256 | 27 / 25 | 39 / 45 | — |
+/// | W(2,2) (`mg-w`) | 1 | 256 | 51 | 109 | — |
+/// | W(2,2) | 0.8 / 0.7 / 0.6 / 0.5 | 256 | 38 / — / 21 / — | — / 17 / 17 / 23 | — / — / no convergence / — |
+/// | W(2,2) | 1 / 0.7 / 0.6 / 0.5 | 1024 | (the LU) | — / — / 15 / — | no convergence / no convergence / 25 / 27 |
+///
+/// ("no convergence": FGMRES did not reach the tolerance in 200 iterations at the second
+/// Newton step; at level 5 a coarsest level of 1024 cells is the whole mesh.)
+/// At level 8 (1.5M unknowns, four levels) `mg-elastic` had not finished the step after
+/// 600 s: the coarse-level limit remains.
+pub const NAMES: [&str; 5] = ["mg", "mg-w", "mg-w1", "mg-cycles", "mg-elastic"];
 
 /// The settings a multigrid solver name stands for ([`NAMES`]).
 pub fn settings_by_name(name: &str) -> Option<MultigridSettings> {
@@ -151,6 +173,12 @@ pub fn settings_by_name(name: &str) -> Option<MultigridSettings> {
         }),
         "mg-cycles" => Some(MultigridSettings {
             mode: MgMode::Cycles,
+            ..MultigridSettings::default()
+        }),
+        "mg-elastic" => Some(MultigridSettings {
+            gamma: 2,
+            damping: 0.6,
+            coarsest_cells: 1024,
             ..MultigridSettings::default()
         }),
         _ => None,
@@ -1409,9 +1437,10 @@ impl LinearSolver for Multigrid {
                 self.last_iterations = k;
                 Err(LinearSolverError::Backend {
                     solver: NAME,
+                    // the tolerance of this solve (the caller's target, if any), relative
                     detail: format!(
-                        "no convergence to a relative residual of {:e} in {k} iterations",
-                        settings.rel_tol
+                        "no convergence to a relative residual of {:.1e} in {k} iterations",
+                        tol / bnorm
                     ),
                 })
             }
