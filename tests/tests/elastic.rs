@@ -202,10 +202,12 @@ fn newton_krylov_keeps_the_factorisation_when_the_inflow_nodes_change() {
 }
 
 /// The elastic model's multigrid (`mg-elastic`: FGMRES with a W(2,2)-cycle of damped Vanka
-/// steps) solves the first cylinder-shear step at level 6 (three levels) as the LU does: the
+/// steps) solves the first cylinder-shear step at level 6 as the LU does: the
 /// same state within Newton's tolerance, in at most 8 FGMRES iterations per Newton step
 /// (measured: 15 over 3 Newton steps, the states 2.5e-9 apart where max |x| = 125; the
-/// undamped V(2,2)-cycle of `mg` took 58 iterations).
+/// undamped V(2,2)-cycle of `mg` took 58 iterations). At level 6 the hierarchy has two
+/// levels, 4096 and 1024 cells; the W-cycle's recursion comes in from level 7 (three levels,
+/// 25 iterations, about 30 s: too long for the regression gate).
 #[test]
 fn the_damped_multigrid_solves_a_cylinder_shear_step_as_the_lu_does() {
     use eulerfsi::newton::{Forcing, JacobianUpdate};

@@ -33,8 +33,9 @@
 //!   §3.2, the "full" Vanka variant). Forward sweeps before the coarse correction, backward
 //!   ones after.
 //! * Numbering: every level's dofs in the order the forward sweep first visits them
-//!   ([`Hierarchy::renumbered`]), so that a cell's rows gather x from nearby memory; the
-//!   caller's matrix and vectors are renumbered on the way in and back on the way out.
+//!   ([`Hierarchy::renumbered`]), so that a cell's rows gather x from nearby memory. The
+//!   caller's matrix and vectors stay in the caller's numbering: the level operators are
+//!   built renumbered from it, and each cycle renumbers its right-hand side and its result.
 //! * Coarsest level: sparse LU (faer).
 //! * Cycle: V or W; used stand-alone ([`MgMode::Cycles`]) or as the preconditioner of
 //!   restarted FGMRES ([`MgMode::Fgmres`], `linsolve::krylov`).
@@ -140,7 +141,9 @@ impl Default for MultigridSettings {
 /// the cycle worse there, not better, and the cycle of the coarse Galerkin operators of the
 /// B transport fails from level 7. One cylinder-shear Crank–Nicolson step, exact Newton,
 /// FGMRES iterations over its 3 Newton steps (`eulerfsi scaling-cell --problem
-/// cylinder-shear --level L --solver S`, the other settings varied by a temporary change):
+/// cylinder-shear --level L --solver mg`, with γ, the smoothing steps, ω and the coarsest
+/// level set by a temporary override in `settings_by_name`; `examples/multigrid.rs` has these
+/// options for the flow problems only):
 ///
 /// | cycle | ω | coarsest cells | level 5 | level 6 | level 7 |
 /// |---|---|---|---|---|---|
@@ -636,6 +639,10 @@ impl Hierarchy {
     /// "Hardware-oriented numerics and concepts for PDE software", Future Gener. Comput.
     /// Syst. 22). A single level is the coarse LU alone, which orders itself: it is not
     /// renumbered ([`Multigrid::new`]).
+    ///
+    /// Only the dof indices move (`cell_dofs`, P, Pᵀ and the sources): each level's `fields`
+    /// offsets, `cell_q2` and `coords` still describe the dof map's numbering, and nothing
+    /// after this may derive dof indices from them.
     fn renumbered(mut self) -> (Self, Vec<u32>) {
         let orders: Vec<Vec<u32>> = self.levels.iter().map(sweep_order).collect();
         for (lay, order) in self.levels.iter_mut().zip(&orders) {
@@ -731,7 +738,8 @@ fn old_index(r: Option<&Renumbering>, i: usize) -> usize {
 /// 1.41 s against 0.41 and 1.08 s, level 8 2.09 and 5.73 s against 1.74 and 4.53 s, the same
 /// 10 iterations.
 ///
-/// With a renumbering the CSR is of P A Pᵀ, its columns in increasing (new) order.
+/// With a renumbering the CSR is of A with its rows and columns renumbered alike, its
+/// columns in increasing (new) order.
 fn to_csr_single(a: &CscMatrix, renumbering: Option<&Renumbering>) -> (Csr<f32>, Vec<u32>) {
     let n = a.n();
     let (cp, ri) = (a.pattern.col_ptr(), a.pattern.row_idx());
@@ -1170,9 +1178,9 @@ pub struct Multigrid {
     pub last_history: Vec<f64>,
     /// [`LinearSolver::set_target_residual`].
     target_residual: Option<f64>,
-    /// The right-hand side of [`LinearSolver::precondition`]'s cycle.
+    /// A cycle's right-hand side and result in the levels' numbering ([`Levels::apply_cycle`]),
+    /// kept for every cycle of `solve_in_place` and `precondition`.
     cycle_rhs: Vec<f64>,
-    /// The cycle's solution in [`LinearSolver::precondition`], in the levels' numbering.
     cycle_x: Vec<f64>,
     /// From the caller's numbering of the unknowns to the levels' ([`Hierarchy::renumbered`]);
     /// `None` for a single level. The caller's matrix and vectors stay in theirs: the level
@@ -1565,8 +1573,10 @@ mod tests {
     /// Navier–Stokes.
     #[test]
     fn the_renumbered_levels_give_the_same_cycle_and_solution() {
-        for ns in [false, true] {
-            let (dofs, a, b) = system(4, ns, true);
+        for (ns, outflow) in [(false, false), (false, true), (true, true)] {
+            // without an outflow the pressure is pinned, and a coarse P1disc dof constrained
+            // when any child's is (the sources)
+            let (dofs, a, b) = system(4, ns, outflow);
             // three levels: 256, 64 and 16 cells
             let settings = MultigridSettings {
                 coarsest_cells: 16,
@@ -1584,7 +1594,7 @@ mod tests {
             // relative for the cycle, 2.5e-14 and 2.5e-15 for the solution
             assert!(
                 rel_diff(&c1, &c2) < 1e-12,
-                "ns {ns}: cycles differ by {:e}",
+                "ns {ns}, outflow {outflow}: cycles differ by {:e}",
                 rel_diff(&c1, &c2)
             );
             let (mut x1, mut x2) = (b.clone(), b.clone());
@@ -1592,11 +1602,36 @@ mod tests {
             renumbered.solve_in_place(&mut x2).unwrap();
             assert!(
                 rel_diff(&x1, &x2) < 1e-12,
-                "ns {ns}: solutions differ by {:e}",
+                "ns {ns}, outflow {outflow}: solutions differ by {:e}",
                 rel_diff(&x1, &x2)
             );
-            assert_eq!(plain.last_iterations, renumbered.last_iterations, "ns {ns}");
+            assert_eq!(
+                plain.last_iterations, renumbered.last_iterations,
+                "ns {ns}, outflow {outflow}"
+            );
         }
+    }
+
+    /// A solve that does not converge says to which relative residual: the caller's
+    /// target, not the settings' tolerance.
+    #[test]
+    fn no_convergence_names_the_tolerance_of_the_solve() {
+        let (dofs, a, b) = system(4, false, true);
+        let settings = MultigridSettings {
+            coarsest_cells: 16,
+            max_iterations: 1,
+            ..MultigridSettings::default()
+        };
+        let mut mg = Multigrid::new(&dofs, settings);
+        mg.factor(&a).unwrap();
+        let bnorm = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+        mg.set_target_residual(Some(3e-9 * bnorm));
+        let mut x = b.clone();
+        let err = mg.solve_in_place(&mut x).unwrap_err().to_string();
+        assert!(
+            err.contains("relative residual of 3.0e-9 in 1 iterations"),
+            "{err}"
+        );
     }
 
     /// The sweep order is a permutation that numbers the dofs of each cell, from the first,
@@ -1612,13 +1647,18 @@ mod tests {
             assert!(!std::mem::replace(&mut seen[n as usize], true), "{n} twice");
         }
         let nloc = lay.nloc();
-        let mut highest = 0;
+        let mut met = vec![false; lay.n_dofs];
+        let mut distinct = 0;
         for c in 0..lay.n_cells() {
             let cell = &lay.cell_dofs[c * nloc..(c + 1) * nloc];
-            let new = cell.iter().map(|&d| order[d]).max().expect("dofs") as usize;
-            // new dofs of cell c come right after those of the cells before it
-            assert!(new < highest + nloc + 1, "cell {c}");
-            highest = highest.max(new);
+            for &d in cell {
+                distinct += usize::from(!std::mem::replace(&mut met[d], true));
+            }
+            // the dofs met so far are exactly the first `distinct` new indices
+            let numbered = (0..lay.n_dofs)
+                .filter(|&d| met[d])
+                .map(|d| order[d] as usize);
+            assert_eq!(numbered.max(), Some(distinct - 1), "cell {c}");
         }
         let first: Vec<u32> = lay.cell_dofs[..nloc].iter().map(|&d| order[d]).collect();
         let mut sorted = first.clone();
