@@ -319,11 +319,78 @@ impl LinearSolver for RecordingSolver<'_> {
     fn timings(&self) -> SolverTimings {
         self.inner.timings()
     }
+    // the rest of the trait forwarded too: the defaults would make an iterative solver
+    // (multigrid) look direct to Newton, which then neither passes it a forcing term nor
+    // counts its iterations, and would replace its one-cycle preconditioner by whole solves
+    fn iterations(&self) -> usize {
+        self.inner.iterations()
+    }
+    fn set_target_residual(&mut self, target: Option<f64>) {
+        self.inner.set_target_residual(target)
+    }
+    fn is_iterative(&self) -> bool {
+        self.inner.is_iterative()
+    }
+    fn precondition(&mut self, v: &mut [f64]) -> Result<(), LinearSolverError> {
+        self.inner.precondition(v)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// An iterative solver that records what it was asked.
+    #[derive(Default)]
+    struct Iterative {
+        target: Option<f64>,
+        preconditioned: bool,
+    }
+
+    impl LinearSolver for Iterative {
+        fn name(&self) -> &'static str {
+            "iterative"
+        }
+        fn factor(&mut self, _a: &CscMatrix) -> Result<(), LinearSolverError> {
+            Ok(())
+        }
+        fn solve_in_place(&mut self, _rhs: &mut [f64]) -> Result<(), LinearSolverError> {
+            Ok(())
+        }
+        fn timings(&self) -> SolverTimings {
+            SolverTimings::default()
+        }
+        fn iterations(&self) -> usize {
+            7
+        }
+        fn set_target_residual(&mut self, target: Option<f64>) {
+            self.target = target;
+        }
+        fn is_iterative(&self) -> bool {
+            true
+        }
+        fn precondition(&mut self, _v: &mut [f64]) -> Result<(), LinearSolverError> {
+            self.preconditioned = true;
+            Ok(())
+        }
+    }
+
+    /// The recording wrapper is the solver it wraps to Newton: an iterative one stays
+    /// iterative, gets Newton's target residual, reports its iterations and preconditions
+    /// by its own rule (a scene with the multigrid asked it for 1e-10 at every step).
+    #[test]
+    fn the_recording_solver_forwards_the_iterative_solvers_interface() {
+        let mut inner = Iterative::default();
+        {
+            let mut rec = RecordingSolver::new(&mut inner, true);
+            assert!(rec.is_iterative());
+            assert_eq!(rec.iterations(), 7);
+            rec.set_target_residual(Some(3e-9));
+            rec.precondition(&mut [1.0]).unwrap();
+        }
+        assert_eq!(inner.target, Some(3e-9));
+        assert!(inner.preconditioned);
+    }
 
     #[test]
     fn f64_bits_survive_the_file() {
