@@ -595,15 +595,22 @@ fn newton_settings(scene: &Scene, opts: &RunOptions) -> NewtonSettings {
                     .unwrap_or(KrylovSettings::default().refresh_after),
                 ..KrylovSettings::default()
             })
-        } else if n.jacobian_reuse > 0.0 {
-            JacobianUpdate::WhileContracting {
-                contraction: n.jacobian_reuse,
-            }
         } else {
-            JacobianUpdate::EveryStep
+            chord_steps_or_exact(n.jacobian_reuse)
         },
         chord_limit: n.chord_limit,
         ..NewtonSettings::default()
+    }
+}
+
+/// `jacobian-reuse` without Krylov: chord steps while ‖R‖ contracts by it, exact Newton if 0.
+fn chord_steps_or_exact(jacobian_reuse: f64) -> JacobianUpdate {
+    if jacobian_reuse > 0.0 {
+        JacobianUpdate::WhileContracting {
+            contraction: jacobian_reuse,
+        }
+    } else {
+        JacobianUpdate::EveryStep
     }
 }
 
@@ -1357,16 +1364,11 @@ fn run_flow(
         // (`suites::dfg_2d2::STEADY_JACOBIAN`); the dfg-2d2 scene's start at level 3 with
         // `faer32+sc` takes 7 factorisations and 18 chord steps, 2 of them discarded,
         // instead of 14 factorisations: 6.4 s instead of 12.5 s
-        let reuse = scene.file.newton.jacobian_reuse;
         pb.set_message("steady initial state");
         let force_at_t0 = force.as_ref().map(|f| move |p: [f64; 2]| f(p, t0));
         let steady = SteadyFlow {
             newton: NewtonSettings {
-                jacobian: if reuse > 0.0 {
-                    JacobianUpdate::WhileContracting { contraction: reuse }
-                } else {
-                    JacobianUpdate::EveryStep
-                },
+                jacobian: chord_steps_or_exact(scene.file.newton.jacobian_reuse),
                 ..newton_settings(scene, opts)
             },
             forcing: force_at_t0.as_ref().map(|f| f as &Forcing),

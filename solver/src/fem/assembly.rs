@@ -582,12 +582,8 @@ mod tests {
         crate::threads::set(2).unwrap();
         // level 5: 1024 cells, more than two rounds of 2 × 128 cells and a partial one
         // (distorted, so that every cell's kernel differs)
-        let mesh = QuadMesh::distorted_unit_square(5);
-        let dofs = DofMap::new(&mesh, &FieldSet::flow());
-        let mut asm = Assembler::new(&mesh, dofs, QuadratureRule::gauss_square(3));
+        let (mut asm, x, old) = flow_assembler(5);
         let n = asm.n_dofs();
-        asm.set_constrained(&[0, 7, n / 2]);
-        let (x, old) = sample_states(n);
         let f = |p: [f64; 2]| [p[0].sin(), p[1] * p[0]];
         let steady = NavierStokes::steady(0.01, true, ViscousForm::Symmetric, Some(&f));
         let theta_step = NavierStokes {
@@ -634,18 +630,26 @@ mod tests {
         }
     }
 
+    /// The flow's assembler on the distorted unit square at `level` (every cell's kernel
+    /// differs) with three constrained dofs, and the sample states.
+    fn flow_assembler(level: usize) -> (Assembler, Vec<f64>, Vec<f64>) {
+        let mesh = QuadMesh::distorted_unit_square(level);
+        let dofs = DofMap::new(&mesh, &FieldSet::flow());
+        let mut asm = Assembler::new(&mesh, dofs, QuadratureRule::gauss_square(3));
+        let n = asm.n_dofs();
+        asm.set_constrained(&[0, 7, n / 2]);
+        let (x, old) = sample_states(n);
+        (asm, x, old)
+    }
+
     /// A θ-step's residual from its implicit terms and the explicit ones assembled once
     /// (the old state's, the data's) equals the whole residual evaluated at once, up to the
     /// rounding of the different order of the sums, and the Jacobian is the same bit for bit
     /// (the explicit terms have none); the explicit part is independent of x.
     #[test]
     fn explicit_terms_assembled_once_give_the_whole_residual() {
-        let mesh = QuadMesh::distorted_unit_square(3);
-        let dofs = DofMap::new(&mesh, &FieldSet::flow());
-        let mut asm = Assembler::new(&mesh, dofs, QuadratureRule::gauss_square(3));
+        let (asm, x, old) = flow_assembler(3);
         let n = asm.n_dofs();
-        asm.set_constrained(&[0, 7, n / 2]);
-        let (x, old) = sample_states(n);
         let f = |p: [f64; 2]| [p[0].sin(), p[1] * p[0]];
         let g = |p: [f64; 2]| [p[1].cos(), -p[0]];
         for (theta, inv_dt, viscous, convection) in [

@@ -1587,24 +1587,23 @@ mod tests {
             assert!(plain.renumbering.is_none() && renumbered.renumbering.is_some());
             plain.factor(&a).unwrap();
             renumbered.factor(&a).unwrap();
-            let (mut c1, mut c2) = (b.clone(), b.clone());
-            plain.precondition(&mut c1).unwrap();
-            renumbered.precondition(&mut c2).unwrap();
-            // the same single-precision values, summed in another order: 1.1e-14 and 2.8e-15
-            // relative for the cycle, 2.5e-14 and 2.5e-15 for the solution
-            assert!(
-                rel_diff(&c1, &c2) < 1e-12,
-                "ns {ns}, outflow {outflow}: cycles differ by {:e}",
-                rel_diff(&c1, &c2)
-            );
-            let (mut x1, mut x2) = (b.clone(), b.clone());
-            plain.solve_in_place(&mut x1).unwrap();
-            renumbered.solve_in_place(&mut x2).unwrap();
-            assert!(
-                rel_diff(&x1, &x2) < 1e-12,
-                "ns {ns}, outflow {outflow}: solutions differ by {:e}",
-                rel_diff(&x1, &x2)
-            );
+            // the same single-precision values, summed in another order: the cycles 3.3e-15,
+            // 1.1e-14 and 2.8e-15 apart (relative), the solutions 1.1e-15, 2.5e-14 and 2.5e-15
+            type Apply = fn(&mut Multigrid, &mut [f64]) -> Result<(), LinearSolverError>;
+            let applies: [(&str, Apply); 2] = [
+                ("cycle", <Multigrid as LinearSolver>::precondition),
+                ("solution", <Multigrid as LinearSolver>::solve_in_place),
+            ];
+            for (what, apply) in applies {
+                let (mut v1, mut v2) = (b.clone(), b.clone());
+                apply(&mut plain, &mut v1).unwrap();
+                apply(&mut renumbered, &mut v2).unwrap();
+                let d = rel_diff(&v1, &v2);
+                assert!(
+                    d < 1e-12,
+                    "ns {ns}, outflow {outflow}: the {what}s differ by {d:e}"
+                );
+            }
             assert_eq!(
                 plain.last_iterations, renumbered.last_iterations,
                 "ns {ns}, outflow {outflow}"
