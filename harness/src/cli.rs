@@ -26,8 +26,8 @@ pub type CliResult = Result<ExitCode, Box<dyn std::error::Error>>;
 pub struct VerifyArgs {
     /// Suite name (`eulerfsi suites` lists them: mms-stokes, mms-ns, lu-crosscheck,
     /// theta-order, dfg-2d1, dfg-2d2, jacobian-check, rest-state, levelset-area, area-table,
-    /// shear-sweeps, couette-race, two-balls-shear, scaling; `scaling` takes `--solver all`
-    /// or a comma-separated list).
+    /// shear-sweeps, couette-race, two-balls-shear, scaling; `scaling` takes `--solver all`,
+    /// faer, UMFPACK when built and each problem's multigrid, or a comma-separated list).
     pub suite: String,
     /// Refinement levels, `A..B` inclusive.
     #[arg(long)]

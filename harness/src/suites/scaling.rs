@@ -10,8 +10,8 @@
 //!   (SPEC §4, thesis formulation: u, p, B in one Newton system), exact Newton, levels 3..8;
 //!
 //! each with faer's LU (`faer+sc`), UMFPACK (`umfpack+sc`, when built with the feature) and
-//! the multigrid (`mg`: FGMRES preconditioned by a V(2,2) Vanka cycle, to a relative residual
-//! of 1e-10). Every (problem, solver, level) cell runs in a child process of the current
+//! the problem's multigrid ([`Problem::multigrid`]: FGMRES preconditioned by one Vanka cycle,
+//! to the relative residual [`SCALING_RELATIVE_RESIDUAL`]). Every (problem, solver, level) cell runs in a child process of the current
 //! executable (`eulerfsi scaling-cell`), so that its peak resident set (VmHWM of
 //! `/proc/self/status`, read by the child at its end) is the cell's own; a fresh linear
 //! solver per cell, so the first Newton step pays the ordering or the multigrid set-up.
@@ -100,6 +100,20 @@ impl Problem {
         Self::ALL.into_iter().find(|p| p.name() == s)
     }
 
+    /// The multigrid variant `--solver all` runs on this problem
+    /// ([`eulerfsi::linsolve::multigrid::NAMES`]), the one each problem's measurements chose:
+    /// Stokes `mg-w1` (a W(1,1)-cycle: the fewest µs per unknown at levels 5–8 and the one
+    /// measured against NGSolve), Navier–Stokes `mg` (V(2,2)), cylinder-shear `mg-elastic`
+    /// (W(2,2) damped by 0.6, coarsest 1024 cells: the one variant that solves the step at
+    /// level 7; `mg` fails there).
+    pub fn multigrid(self) -> &'static str {
+        match self {
+            Problem::Stokes => "mg-w1",
+            Problem::NavierStokes => "mg",
+            Problem::CylinderShear => "mg-elastic",
+        }
+    }
+
     /// The nightly levels (the issue's ranges).
     pub fn levels(self) -> Levels {
         match self {
@@ -109,15 +123,16 @@ impl Problem {
     }
 }
 
-/// The linear solvers of a run: `all` (the report's) is faer, UMFPACK when built, and the
-/// multigrid; otherwise a comma-separated list.
-pub fn solvers(spec: &str) -> Vec<String> {
+/// The linear solvers of a run on `problem`: `all` (the report's) is faer, UMFPACK when
+/// built, and the problem's multigrid ([`Problem::multigrid`]); otherwise the same
+/// comma-separated list for every problem.
+pub fn solvers(spec: &str, problem: Problem) -> Vec<String> {
     if spec.trim() == "all" {
         let mut v = vec!["faer+sc".to_string()];
         if cfg!(feature = "umfpack") {
             v.push("umfpack+sc".into());
         }
-        v.push("mg".into());
+        v.push(problem.multigrid().into());
         v
     } else {
         spec.split(',').map(|s| s.trim().to_string()).collect()
@@ -408,8 +423,17 @@ fn loglog_slope(points: &[(f64, f64)]) -> Option<f64> {
 
 /// The run: every problem on `levels` (clipped to the problem's range), every solver.
 pub fn run(o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
-    let solver_list = solvers(&o.solver);
-    for s in &solver_list {
+    let solver_lists: Vec<Vec<String>> = Problem::ALL
+        .iter()
+        .map(|&p| solvers(&o.solver, p))
+        .collect();
+    let mut every_solver: Vec<String> = Vec::new();
+    for s in solver_lists.iter().flatten() {
+        if !every_solver.contains(s) {
+            every_solver.push(s.clone());
+        }
+    }
+    for s in &every_solver {
         if !is_multigrid(s) {
             // a bad name is reported before anything runs
             let d = eulerfsi::fem::dofmap::DofMap::new(
@@ -421,11 +445,11 @@ pub fn run(o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
     }
     let budget_mib = (MEMORY_BUDGET_GIB * 1024.0).min(available_mib().unwrap_or(f64::INFINITY));
     let mut cells = Vec::new();
-    for p in Problem::ALL {
+    for (p, solver_list) in Problem::ALL.into_iter().zip(&solver_lists) {
         let range = p.levels();
         let levels = o.levels.unwrap_or(range);
         let (first, last) = (levels.first.max(range.first), levels.last.min(range.last));
-        for s in &solver_list {
+        for s in solver_list {
             cells.push((p, s.clone(), first, last));
         }
     }
@@ -508,8 +532,8 @@ pub fn run(o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
     pb.finish_and_clear();
 
     // the slopes, and the multigrid's spread of iterations, per problem
-    for p in Problem::ALL {
-        for s in &solver_list {
+    for (p, solver_list) in Problem::ALL.into_iter().zip(&solver_lists) {
+        for s in solver_list {
             let rows: Vec<_> = result
                 .rows
                 .iter()
@@ -567,6 +591,12 @@ pub fn run(o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
     if !skipped.is_empty() {
         s.insert("skipped".into(), json!(skipped.join("; ")));
     }
+    let solvers_by_problem = Problem::ALL
+        .iter()
+        .zip(&solver_lists)
+        .map(|(p, l)| format!("{}: {}", p.name(), l.join(", ")))
+        .collect::<Vec<_>>()
+        .join("; ");
     result.set_meta(Meta {
         key_columns: vec!["suite", "solver", "level"],
         error_columns: Vec::new(),
@@ -582,8 +612,8 @@ pub fn run(o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
              {} thread(s). `step_s` = (assembly + factorisation or multigrid set-up + solves) \
              / Newton steps, from Newton's timers; `s_per_unknown` = `step_s` / `ndof`; \
              `linear_iterations` = the solver's iterations per Newton step (multigrid: FGMRES \
-             iterations with one V(2,2) Vanka cycle each, to ‖r‖ ≤ 1e-10 ‖b‖; 0 for a direct \
-             solver); `peak_rss_mib` = the child's VmHWM (null when run inside a test binary). \
+             iterations with one Vanka cycle each, to ‖J δ + R‖ ≤ {SCALING_RELATIVE_RESIDUAL:e} \
+             ‖R‖; 0 for a direct solver); `peak_rss_mib` = the child's VmHWM (null when run inside a test binary). \
              A cell whose peak memory, extrapolated from the level below (×{DIRECT_GROWTH} \
              per level for LU, ×{MG_GROWTH} for multigrid), exceeds {MEMORY_BUDGET_GIB} GiB \
              (or the memory available) is skipped and named in `skipped`. The summary's \
@@ -594,14 +624,14 @@ pub fn run(o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
              `threads_level` on one and on two threads, measured in the parent process, with the \
              CPU time over wall time of the two-thread phases (`*_2t_cpu_per_wall`: 2 when both \
              threads ran throughout, less when the cores are shared).",
-            solver_list.join(", "),
+            solvers_by_problem,
             eulerfsi::threads::count()
         ),
         ..Meta::default()
     });
     result
         .meta
-        .insert("solvers".into(), json!(solver_list.join(",")));
+        .insert("solvers".into(), json!(solvers_by_problem));
     Ok(result)
 }
 
@@ -687,15 +717,16 @@ mod tests {
 
     #[test]
     fn solver_lists_and_problem_names() {
-        assert_eq!(solvers("faer+sc, mg"), vec!["faer+sc", "mg"]);
-        let all = solvers("all");
-        assert_eq!(all.first().unwrap(), "faer+sc");
-        assert_eq!(all.last().unwrap(), "mg");
-        assert_eq!(
-            all.contains(&"umfpack+sc".to_string()),
-            cfg!(feature = "umfpack")
-        );
         for p in Problem::ALL {
+            assert_eq!(solvers("faer+sc, mg", p), vec!["faer+sc", "mg"]);
+            let all = solvers("all", p);
+            assert_eq!(all.first().unwrap(), "faer+sc");
+            assert_eq!(all.last().unwrap(), p.multigrid());
+            assert!(is_multigrid(p.multigrid()));
+            assert_eq!(
+                all.contains(&"umfpack+sc".to_string()),
+                cfg!(feature = "umfpack")
+            );
             assert_eq!(Problem::from_name(p.name()), Some(p));
         }
         assert!(Problem::from_name("stokes").is_none());

@@ -1063,7 +1063,7 @@ impl Levels {
         let mut loc = vec![usize::MAX; a.n_rows()];
         // the block, column-major (the sweep's layout)
         let mut block = vec![0.0f64; nloc * nloc];
-        let mut augmented = Vec::new();
+        let (mut col, mut swaps) = (Vec::new(), Vec::new());
         for c in 0..lay.n_cells() {
             let idx = &lay.cell_dofs[c * nloc..(c + 1) * nloc];
             for (k, &i) in idx.iter().enumerate() {
@@ -1080,7 +1080,7 @@ impl Levels {
             for &i in idx {
                 loc[i] = usize::MAX;
             }
-            if !gauss_jordan_inverse(&mut block, nloc, &mut augmented) {
+            if !gauss_jordan_inverse(&mut block, nloc, &mut col, &mut swaps) {
                 return Err(LinearSolverError::Singular {
                     solver: NAME,
                     detail: format!("the Vanka block of cell {c} is singular"),
@@ -1098,26 +1098,32 @@ impl Levels {
 }
 
 /// Overwrites the column-major n × n matrix `a` with its inverse by Gauss–Jordan elimination
-/// with partial pivoting on [A | I] (Golub & Van Loan, "Matrix Computations", §3.4);
-/// `false` if a pivot column is zero (A singular).
+/// with partial pivoting, in place (Golub & Van Loan, "Matrix Computations", §3.4; the
+/// in-place form of Press et al., "Numerical Recipes", §2.1): each step turns the pivot
+/// column into the inverse's column where [A | I] would keep a second n × n half, so the
+/// work is n³ instead of 2n³. The row interchanges are undone at the end as column
+/// interchanges, last first. `false` if a pivot column is zero (A singular); `a` is then
+/// left part-way.
 ///
 /// Hand-written because this is the multigrid setup's inner loop, one small inverse per cell
 /// and level: for a 21 × 21 Stokes block nalgebra's `try_inverse` took 8.9 µs and faer's
-/// `partial_piv_lu().inverse()` 42 µs (allocation and dispatch sized for large matrices),
-/// this one, whose every update is a contiguous column axpy into a reused buffer, 4.2 µs
-/// (one thread, this project's 2-core AMD EPYC machine).
-fn gauss_jordan_inverse(a: &mut [f64], n: usize, work: &mut Vec<f64>) -> bool {
+/// `partial_piv_lu().inverse()` 42 µs (allocation and dispatch sized for large matrices).
+/// This one, whose every update is a contiguous column axpy, takes 3.4 µs for it and 23 µs
+/// for the 48 × 48 block of the elastic model (u, p, B), against 4.0 and 37 µs for the
+/// augmented [A | I] form it replaced (each with a copy of the block; alternated rounds in
+/// one process, one thread, this project's 2-core AMD EPYC machine). `col` and `swaps` are
+/// buffers.
+fn gauss_jordan_inverse(
+    a: &mut [f64],
+    n: usize,
+    col: &mut Vec<f64>,
+    swaps: &mut Vec<usize>,
+) -> bool {
     debug_assert_eq!(a.len(), n * n);
-    work.clear();
-    work.extend_from_slice(a);
-    work.resize(2 * n * n, 0.0);
-    for k in 0..n {
-        work[n * n + k * n + k] = 1.0;
-    }
+    swaps.clear();
     for k in 0..n {
         // the pivot: the largest entry of column k at or below the diagonal
-        let col = &work[k * n..(k + 1) * n];
-        let (p, &pv) = col[k..]
+        let (p, &pv) = a[k * n + k..(k + 1) * n]
             .iter()
             .enumerate()
             .max_by(|x, y| x.1.abs().total_cmp(&y.1.abs()))
@@ -1127,29 +1133,43 @@ fn gauss_jordan_inverse(a: &mut [f64], n: usize, work: &mut Vec<f64>) -> bool {
             return false;
         }
         if p != k {
-            for j in 0..2 * n {
-                work.swap(j * n + k, j * n + p);
+            for j in 0..n {
+                a.swap(j * n + k, j * n + p);
             }
         }
-        let inv_pivot = 1.0 / work[k * n + k];
-        for j in 0..2 * n {
-            work[j * n + k] *= inv_pivot;
-        }
-        // column k is now the pivot column scaled so that its row k is 1; each other column
-        // j loses f_j = A[k, j] times it (which clears its row k), then gets row k back as f_j
-        let (before, rest) = work.split_at_mut(k * n);
-        let (pivot_col, after) = rest.split_at_mut(n);
-        for cj in before.chunks_exact_mut(n).chain(after.chunks_exact_mut(n)) {
-            let f = cj[k];
-            if f != 0.0 {
-                for (x, &m) in cj.iter_mut().zip(pivot_col.iter()) {
-                    *x -= f * m;
+        swaps.push(p);
+        let inv_pivot = 1.0 / a[k * n + k];
+        // the multipliers m = column k without its pivot row: row k is divided by the
+        // pivot, and every other row i loses mᵢ times it
+        col.clear();
+        col.extend_from_slice(&a[k * n..(k + 1) * n]);
+        col[k] = 0.0;
+        for (j, cj) in a.chunks_exact_mut(n).enumerate() {
+            if j == k {
+                continue;
+            }
+            let g = cj[k] * inv_pivot;
+            cj[k] = g;
+            if g != 0.0 {
+                for (x, &m) in cj.iter_mut().zip(col.iter()) {
+                    *x -= g * m;
                 }
-                cj[k] = f;
+            }
+        }
+        // column k becomes that of the inverse: −m / pivot, and 1 / pivot on the diagonal
+        let ck = &mut a[k * n..(k + 1) * n];
+        for (x, &m) in ck.iter_mut().zip(col.iter()) {
+            *x = -m * inv_pivot;
+        }
+        ck[k] = inv_pivot;
+    }
+    for (k, &p) in swaps.iter().enumerate().rev() {
+        if p != k {
+            for i in 0..n {
+                a.swap(k * n + i, p * n + i);
             }
         }
     }
-    a.copy_from_slice(&work[n * n..]);
     true
 }
 
@@ -1682,18 +1702,46 @@ mod tests {
             })
             .collect();
         let mut inv = a.clone();
-        let mut work = Vec::new();
-        assert!(gauss_jordan_inverse(&mut inv, n, &mut work));
+        let (mut col, mut swaps) = (Vec::new(), Vec::new());
+        assert!(gauss_jordan_inverse(&mut inv, n, &mut col, &mut swaps));
         let (am, im) = (
             nalgebra::DMatrix::from_column_slice(n, n, &a),
             nalgebra::DMatrix::from_column_slice(n, n, &inv),
         );
         let defect = (&am * &im - nalgebra::DMatrix::<f64>::identity(n, n)).amax();
         assert!(defect < 1e-13, "A A⁻¹ − I = {defect:e}");
+        // an anti-diagonal-dominant 21 × 21 block (the size of a Q2/P1disc cell's): every
+        // step interchanges rows, so the interchanges are undone in the right order
+        let n21 = 21;
+        let b: Vec<f64> = (0..n21 * n21)
+            .map(|k| {
+                let (i, j) = (k % n21, k / n21);
+                let anti = if i + j == n21 - 1 {
+                    10.0 + i as f64
+                } else {
+                    0.0
+                };
+                anti + ((i * 7 + j * 11) % 13) as f64 / 13.0 - 0.5
+            })
+            .collect();
+        let mut binv = b.clone();
+        assert!(gauss_jordan_inverse(&mut binv, n21, &mut col, &mut swaps));
+        assert!(swaps.iter().enumerate().filter(|(k, &p)| p != *k).count() >= 10);
+        let (bm, bim) = (
+            nalgebra::DMatrix::from_column_slice(n21, n21, &b),
+            nalgebra::DMatrix::from_column_slice(n21, n21, &binv),
+        );
+        let defect = (&bm * &bim - nalgebra::DMatrix::<f64>::identity(n21, n21)).amax();
+        assert!(defect < 1e-13, "B B⁻¹ − I = {defect:e}");
         // two equal columns
         let mut singular = a.clone();
         singular.copy_within(0..n, n);
-        assert!(!gauss_jordan_inverse(&mut singular, n, &mut work));
+        assert!(!gauss_jordan_inverse(
+            &mut singular,
+            n,
+            &mut col,
+            &mut swaps
+        ));
     }
 
     /// The steady flow Jacobian (Stokes, or Navier–Stokes ν = 0.02 at a swirling state) on
