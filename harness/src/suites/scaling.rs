@@ -23,7 +23,10 @@
 //! Before a cell runs, its peak memory is estimated from the previous level of the same
 //! problem and solver (×[`DIRECT_GROWTH`] per level for LU, ×[`MG_GROWTH`] for multigrid);
 //! a cell whose estimate exceeds the budget ([`MEMORY_BUDGET_GIB`], or the memory available
-//! when that is less) is skipped, and the summary says so (`skipped`).
+//! when that is less) is skipped, and the summary says so (`skipped`). Its time is estimated
+//! the same way (×[`DIRECT_TIME_GROWTH`], ×[`MG_TIME_GROWTH`]) and a cell estimated beyond
+//! [`CELL_TIME_BUDGET_S`] is skipped too, so that one slow solver does not hold the nightly
+//! report for an hour.
 //!
 //! The summary also has the one-thread and two-thread times of one Jacobian assembly and
 //! of one fresh factorisation (`faer`, numeric phase) of the Stokes problem at level
@@ -71,6 +74,20 @@ pub const DIRECT_GROWTH: f64 = 5.5;
 /// Peak memory growth per level assumed for the multigrid: O(N), ×4 per level (measured
 /// from level 5 to 6: ×3.5), with margin.
 pub const MG_GROWTH: f64 = 4.5;
+
+/// Wall time (assembly + factorisation + solves) a cell may be estimated to take.
+pub const CELL_TIME_BUDGET_S: f64 = 600.0;
+
+/// Time growth per level assumed for a direct LU: nested-dissection work grows as N^1.5
+/// in 2D (George 1973), ×8 per level, and more once the factors leave the caches. Measured
+/// on this machine (Stokes, one Newton step): `faer+sc` level 7 → 8 ×9.1 and ×14.2 in two
+/// runs, `umfpack+sc` level 6 → 7 ×10.7 and ×13.2, level 7 → 8 ×21 (831 s). The upper end,
+/// so that a cell estimated within the budget does not overrun it by much.
+pub const DIRECT_TIME_GROWTH: f64 = 20.0;
+
+/// Time growth per level assumed for the multigrid: O(N), ×4 per level; measured from
+/// level 7 to 8 on Navier–Stokes ×4.6 (`mg`), with margin.
+pub const MG_TIME_GROWTH: f64 = 5.0;
 
 /// The problems of the suite.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -298,15 +315,20 @@ fn run_cell_isolated(
             &level.to_string(),
         ])
         .stdin(Stdio::null())
-        .stderr(Stdio::inherit())
         .output()
         .map_err(|e| HarnessError::Other(format!("scaling: cannot start a cell: {e}")))?;
     let text = String::from_utf8_lossy(&out.stdout);
+    let errors = String::from_utf8_lossy(&out.stderr);
+    // the child's messages, after it: it shows no progress of its own
+    eprint!("{errors}");
     if !out.status.success() {
+        // its first line is the error itself, which the summary's `skipped` names
+        let why = errors.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
         return Err(HarnessError::Other(format!(
-            "scaling cell {} {solver} level {level} failed ({})",
+            "scaling cell {} {solver} level {level} failed ({}): {}",
             problem.name(),
-            out.status
+            out.status,
+            why.trim_start_matches("error: ")
         )));
     }
     let line = text.lines().last().unwrap_or("");
@@ -462,13 +484,14 @@ pub fn run(o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
     let mut skipped: Vec<String> = Vec::new();
     for (p, solver, first, last) in &cells {
         let mut previous: Option<f64> = None;
+        let mut previous_s: Option<f64> = None;
         let mut stopped = false;
         for level in *first..=*last {
             pb.set_message(format!("{} {solver} level {level}", p.name()));
-            let growth = if is_multigrid(solver) {
-                MG_GROWTH
+            let (growth, time_growth) = if is_multigrid(solver) {
+                (MG_GROWTH, MG_TIME_GROWTH)
             } else {
-                DIRECT_GROWTH
+                (DIRECT_GROWTH, DIRECT_TIME_GROWTH)
             };
             if stopped {
                 skipped.push(format!(
@@ -493,6 +516,20 @@ pub fn run(o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
                     continue;
                 }
             }
+            if let Some(prev) = previous_s {
+                let estimate = prev * time_growth;
+                if estimate > CELL_TIME_BUDGET_S {
+                    skipped.push(format!(
+                        "{} {solver} level {level}: skipped, estimated {estimate:.0} s (level \
+                         {}'s {prev:.1} s × {time_growth}) exceeds the budget of \
+                         {CELL_TIME_BUDGET_S} s a cell",
+                        p.name(),
+                        level - 1,
+                    ));
+                    stopped = true;
+                    continue;
+                }
+            }
             let cell = match run_cell_isolated(*p, solver, level) {
                 Ok(c) => c,
                 Err(e) => {
@@ -502,6 +539,7 @@ pub fn run(o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
                 }
             };
             previous = cell.peak_rss_mib;
+            previous_s = Some(cell.newton_s);
             let steps = cell.newton_steps.max(1) as f64;
             let step_s = cell.newton_s / steps;
             let row = ScalingRow {
@@ -548,11 +586,16 @@ pub fn run(o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
                     .summary
                     .insert(format!("slope_{}_{s}", p.name()), json!(slope));
             }
-            if is_multigrid(s) && !rows.is_empty() {
-                let its: Vec<f64> = rows
-                    .iter()
-                    .filter_map(|r| num(r, "linear_iterations"))
-                    .collect();
+            // over the levels with a coarse grid: a mesh of no more cells than the variant's
+            // coarsest level is the coarse LU alone, FGMRES preconditioned by the exact
+            // inverse, which takes exactly one iteration per solve (levels 3–4 of `mg`,
+            // 3–5 of `mg-elastic`) and says nothing about level independence
+            let its: Vec<f64> = rows
+                .iter()
+                .filter_map(|r| num(r, "linear_iterations"))
+                .filter(|&i| i != 1.0)
+                .collect();
+            if is_multigrid(s) && !its.is_empty() {
                 let (lo, hi) = its
                     .iter()
                     .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
@@ -616,10 +659,14 @@ pub fn run(o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
              ‖R‖; 0 for a direct solver); `peak_rss_mib` = the child's VmHWM (null when run inside a test binary). \
              A cell whose peak memory, extrapolated from the level below (×{DIRECT_GROWTH} \
              per level for LU, ×{MG_GROWTH} for multigrid), exceeds {MEMORY_BUDGET_GIB} GiB \
-             (or the memory available) is skipped and named in `skipped`. The summary's \
+             (or the memory available) is skipped and named in `skipped`, and so is one whose \
+             time, extrapolated the same way (×{DIRECT_TIME_GROWTH} for LU, ×{MG_TIME_GROWTH} \
+             for multigrid), exceeds {CELL_TIME_BUDGET_S} s. The summary's \
              `slope_<problem>_<solver>` is the least-squares log–log slope of `step_s` \
              against `ndof` (1 = O(N)); `iterations_range_*` the multigrid's max − min \
-             iterations over the levels; `assemble_*`/`factor_*` one Jacobian assembly and \
+             iterations over the levels with a coarse grid (where the mesh has no more cells \
+             than the variant's coarsest level, the multigrid is its coarse LU alone: one \
+             iteration); `assemble_*`/`factor_*` one Jacobian assembly and \
              one fresh numeric factorisation (`faer`) of the Stokes problem at level \
              `threads_level` on one and on two threads, measured in the parent process, with the \
              CPU time over wall time of the two-thread phases (`*_2t_cpu_per_wall`: 2 when both \
