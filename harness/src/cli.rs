@@ -279,9 +279,12 @@ pub fn verify(args: &VerifyArgs) -> CliResult {
             "note: UMFPACK is not built (rebuild with `--features umfpack`); faer alone is timed"
         );
     }
-    let result = run_suite(args)?;
+    // the commit and date of the run's start: what the results were obtained with
+    let info = crate::report::info::RunInfo::collect();
+    let mut result = run_suite(args)?;
     crate::output::print(&crate::report::render::terminal_text(&result))?;
     if let Some(path) = &args.json {
+        info.stamp(&mut result);
         let mut f = std::fs::File::create(path)
             .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         f.write_all(result.to_json_pretty().as_bytes())?;

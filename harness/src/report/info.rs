@@ -122,6 +122,24 @@ impl RunInfo {
             (None, _) => "unknown".to_string(),
         }
     }
+
+    /// Puts this run's commit, machine and date into the result's meta where it has none,
+    /// so that the result says where and when it was obtained wherever it is read later
+    /// (a report's stored results, a `verify --json` file merged with `report --with`).
+    pub fn stamp(&self, result: &mut crate::results::SuiteResult) {
+        for (key, value) in [
+            ("commit", self.commit.as_ref().map(|_| self.commit_text())),
+            ("machine", Some(self.machine())),
+            ("date", self.date.clone()),
+        ] {
+            if let Some(v) = value {
+                result
+                    .meta
+                    .entry(key.to_string())
+                    .or_insert(serde_json::Value::String(v));
+            }
+        }
+    }
 }
 
 /// Now, in UTC, without a date library: civil-from-days (H. Hinnant's algorithm).
@@ -164,5 +182,23 @@ mod tests {
         assert_eq!(info.commit_text(), "abc1234 (dirty)");
         let d = utc_now();
         assert_eq!(d.len(), "2026-01-01 00:00 UTC".len(), "{d}");
+    }
+
+    #[test]
+    fn stamp_fills_what_a_result_lacks_and_keeps_what_it_has() {
+        let info = RunInfo {
+            cpu_model: Some("AMD EPYC".into()),
+            cores: Some(2),
+            commit: Some("abc1234".into()),
+            dirty: Some(false),
+            date: Some("2026-12-25 13:37 UTC".into()),
+            ..RunInfo::default()
+        };
+        let mut r = crate::results::SuiteResult::new("scaling");
+        r.meta.insert("commit".into(), "fb2ce38".into());
+        info.stamp(&mut r);
+        assert_eq!(r.meta_text("commit").as_deref(), Some("fb2ce38"));
+        assert_eq!(r.meta_text("machine").as_deref(), Some("AMD EPYC, 2 cores"));
+        assert_eq!(r.meta_text("date").as_deref(), Some("2026-12-25 13:37 UTC"));
     }
 }

@@ -65,18 +65,7 @@ pub fn write_report_with(
     let mut sections = Vec::new();
     for (r, stem) in results.iter().zip(&stems) {
         let mut stored = r.clone();
-        for (key, value) in [
-            ("commit", info.commit.as_ref().map(|_| info.commit_text())),
-            ("machine", Some(info.machine())),
-            ("date", info.date.clone()),
-        ] {
-            if let Some(v) = value {
-                stored
-                    .meta
-                    .entry(key.to_string())
-                    .or_insert(Value::String(v));
-            }
-        }
+        info.stamp(&mut stored);
         std::fs::write(
             results_dir.join(format!("{stem}.json")),
             stored.to_json_pretty() + "\n",
