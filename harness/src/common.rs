@@ -67,6 +67,19 @@ pub enum HarnessError {
     Other(String),
 }
 
+impl HarnessError {
+    /// Whether the error is a computation that failed (Newton did not converge, a linear
+    /// solve failed or broke down) rather than input that was refused: the command line
+    /// gives the first exit code [`crate::cli::EXIT_RUN_FAILED`], the second 2.
+    pub fn is_failed_computation(&self) -> bool {
+        match self {
+            HarnessError::Newton(_) | HarnessError::Step(_) => true,
+            HarnessError::Linear(e) => !matches!(e, LinearSolverError::Unknown(..)),
+            _ => false,
+        }
+    }
+}
+
 /// A linear solver by name for systems on `dofs` ([`eulerfsi::discretisation::linear_solver`]:
 /// a back end such as `faer` or `umfpack`, optionally followed by `+sc` for the static
 /// condensation of the cell-interior Q2 dofs in front of it).
@@ -109,4 +122,26 @@ pub fn reference(name: &str) -> Result<serde_json::Value, HarnessError> {
             path.display()
         ))
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn failed_computations_are_told_from_refused_input() {
+        let singular = LinearSolverError::Singular {
+            solver: "faer",
+            detail: "zero pivot".into(),
+        };
+        assert!(HarnessError::Linear(singular).is_failed_computation());
+        let unknown = LinearSolverError::Unknown("lu".into(), "faer, mg".into());
+        assert!(!HarnessError::Linear(unknown).is_failed_computation());
+        assert!(!HarnessError::Other("--levels: bad".into()).is_failed_computation());
+        let blew_up = eulerfsi::newton::NewtonError::NotFinite {
+            iteration: 3,
+            report: Default::default(),
+        };
+        assert!(HarnessError::Newton(blew_up).is_failed_computation());
+    }
 }

@@ -118,7 +118,11 @@ fn main() -> ExitCode {
                 eprintln!("  caused by: {s}");
                 source = s.source();
             }
-            ExitCode::from(2)
+            // a computation that failed is not refused input
+            match e.downcast_ref::<eulerfsi_harness::common::HarnessError>() {
+                Some(h) if h.is_failed_computation() => ExitCode::from(cli::EXIT_RUN_FAILED),
+                _ => ExitCode::from(2),
+            }
         }
     }
 }
