@@ -71,10 +71,23 @@ impl HarnessError {
     /// Whether the error is a computation that failed (Newton did not converge, a linear
     /// solve failed or broke down) rather than input that was refused: the command line
     /// gives the first exit code [`crate::cli::EXIT_RUN_FAILED`], the second 2.
+    ///
+    /// A linear solver's error on its own, outside Newton, is a failed computation only when
+    /// it is singular or out of memory: its other errors (an unknown name, a multigrid name
+    /// with `+sc`, a matrix of the wrong size) come from how it was asked for.
     pub fn is_failed_computation(&self) -> bool {
+        let failed_solve = |e: &LinearSolverError| {
+            matches!(
+                e,
+                LinearSolverError::Singular { .. } | LinearSolverError::OutOfMemory { .. }
+            )
+        };
         match self {
             HarnessError::Newton(_) | HarnessError::Step(_) => true,
-            HarnessError::Linear(e) => !matches!(e, LinearSolverError::Unknown(..)),
+            HarnessError::Linear(e) => failed_solve(e),
+            HarnessError::LevelSet(eulerfsi::solid::level_set::LevelSetError::Solver(e)) => {
+                failed_solve(e)
+            }
             _ => false,
         }
     }
@@ -137,6 +150,12 @@ mod tests {
         assert!(HarnessError::Linear(singular).is_failed_computation());
         let unknown = LinearSolverError::Unknown("lu".into(), "faer, mg".into());
         assert!(!HarnessError::Linear(unknown).is_failed_computation());
+        let dofs = eulerfsi::fem::dofmap::DofMap::new(
+            &crate::setups::unit_square::MeshKind::Uniform.mesh(1),
+            &eulerfsi::fem::dofmap::FieldSet::flow(),
+        );
+        let combined = make_solver("mg+sc", &dofs).err().expect("refused");
+        assert!(!combined.is_failed_computation(), "{combined}");
         assert!(!HarnessError::Other("--levels: bad".into()).is_failed_computation());
         let blew_up = eulerfsi::newton::NewtonError::NotFinite {
             iteration: 3,

@@ -322,13 +322,15 @@ fn run_cell_isolated(
     // the child's messages, after it: it shows no progress of its own
     eprint!("{errors}");
     if !out.status.success() {
-        // its first line is the error itself, which the summary's `skipped` names
-        let why = errors.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
+        // its first line is the error itself, which the summary's `skipped` names; a child
+        // killed from outside (out of memory) says nothing
+        let why = errors
+            .lines()
+            .find(|l| !l.trim().is_empty())
+            .map_or("no message (killed?)", |l| l.trim_start_matches("error: "));
         return Err(HarnessError::Other(format!(
-            "scaling cell {} {solver} level {level} failed ({}): {}",
-            problem.name(),
-            out.status,
-            why.trim_start_matches("error: ")
+            "the child process ended with {}: {why}",
+            out.status
         )));
     }
     let line = text.lines().last().unwrap_or("");
@@ -522,7 +524,7 @@ pub fn run(o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
                     skipped.push(format!(
                         "{} {solver} level {level}: skipped, estimated {estimate:.0} s (level \
                          {}'s {prev:.1} s × {time_growth}) exceeds the budget of \
-                         {CELL_TIME_BUDGET_S} s a cell",
+                         {CELL_TIME_BUDGET_S} s per cell",
                         p.name(),
                         level - 1,
                     ));
