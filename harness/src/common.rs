@@ -63,6 +63,10 @@ pub enum HarnessError {
     FluidSolid(#[from] eulerfsi::solid::fluid_solid::FluidSolidError),
     #[error(transparent)]
     LevelSet(#[from] eulerfsi::solid::level_set::LevelSetError),
+    /// A computation that ran and failed in a way no solver error names (a run that ended
+    /// before its result could be read off): exit [`crate::cli::EXIT_RUN_FAILED`].
+    #[error("{0}")]
+    Failed(String),
     #[error("{0}")]
     Other(String),
 }
@@ -83,7 +87,7 @@ impl HarnessError {
             )
         };
         match self {
-            HarnessError::Newton(_) | HarnessError::Step(_) => true,
+            HarnessError::Newton(_) | HarnessError::Step(_) | HarnessError::Failed(_) => true,
             HarnessError::Linear(e) => failed_solve(e),
             HarnessError::LevelSet(eulerfsi::solid::level_set::LevelSetError::Solver(e)) => {
                 failed_solve(e)
@@ -91,6 +95,18 @@ impl HarnessError {
             _ => false,
         }
     }
+}
+
+/// Whether a command's error is a failed computation ([`HarnessError::is_failed_computation`]),
+/// looked for in the error itself and in a scene run's error that carries one.
+pub fn is_failed_computation(e: &(dyn std::error::Error + 'static)) -> bool {
+    if let Some(h) = e.downcast_ref::<HarnessError>() {
+        return h.is_failed_computation();
+    }
+    matches!(
+        e.downcast_ref::<crate::scene::run::RunError>(),
+        Some(crate::scene::run::RunError::Harness(h)) if h.is_failed_computation()
+    )
 }
 
 /// A linear solver by name for systems on `dofs` ([`eulerfsi::discretisation::linear_solver`]:
@@ -162,5 +178,20 @@ mod tests {
             report: Default::default(),
         };
         assert!(HarnessError::Newton(blew_up).is_failed_computation());
+        assert!(HarnessError::Failed("no full period".into()).is_failed_computation());
+        // through a scene run's error, as `eulerfsi run` returns it, and back out of it
+        let singular = || LinearSolverError::Singular {
+            solver: "faer",
+            detail: "zero pivot".into(),
+        };
+        let in_run = crate::scene::run::RunError::Harness(HarnessError::Linear(singular()));
+        assert!(is_failed_computation(&in_run));
+        assert!(HarnessError::from(in_run).is_failed_computation());
+        let setup = crate::scene::run::RunError::Setup {
+            scene: "s.toml".into(),
+            message: "diagnostics[0].at: outside the mesh".into(),
+        };
+        assert!(!is_failed_computation(&setup));
+        assert!(!HarnessError::from(setup).is_failed_computation());
     }
 }

@@ -119,9 +119,10 @@ fn main() -> ExitCode {
                 source = s.source();
             }
             // a computation that failed is not refused input
-            match e.downcast_ref::<eulerfsi_harness::common::HarnessError>() {
-                Some(h) if h.is_failed_computation() => ExitCode::from(cli::EXIT_RUN_FAILED),
-                _ => ExitCode::from(2),
+            if eulerfsi_harness::common::is_failed_computation(&*e) {
+                ExitCode::from(cli::EXIT_RUN_FAILED)
+            } else {
+                ExitCode::from(2)
             }
         }
     }

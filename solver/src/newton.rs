@@ -407,6 +407,20 @@ pub enum NewtonError {
     },
 }
 
+impl NewtonError {
+    /// The work done before the failure (iterations, factorisations, timers), where the
+    /// error carries it: a failed solve's cost belongs in a run's statistics too. A failed
+    /// linear solve carries none.
+    pub fn report(&self) -> Option<&NewtonReport> {
+        match self {
+            NewtonError::NotConverged { report, .. }
+            | NewtonError::LineSearch { report, .. }
+            | NewtonError::NotFinite { report, .. } => Some(report),
+            NewtonError::Linear { .. } => None,
+        }
+    }
+}
+
 /// The linear residual an iterative solver is asked for, as a fraction of Newton's tolerance
 /// ([`LinearSolver::set_target_residual`]).
 const LINEAR_TARGET: f64 = 0.1;

@@ -106,6 +106,40 @@ at = [0.5, 0.75]
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A steady Navier–Stokes solve capped at one Newton iteration fails; the run's summary
+/// still counts the iteration, the factorisation and the time it spent (a failed solve's
+/// cost is part of the run's cost, as it is for a failed time step).
+#[test]
+fn a_failed_steady_solve_counts_its_work() {
+    let dir = scratch_dir("steady-failed");
+    let text = r#"
+level = 2
+[mesh]
+geometry = "unit-square"
+[physics]
+model = "navier-stokes"
+nu = 0.01
+[boundary]
+top = { type = "dirichlet", u = ["16*x^2*(1-x)^2", "0"] }
+left = { type = "no-slip" }
+right = { type = "no-slip" }
+bottom = { type = "no-slip" }
+[newton]
+max-iterations = 1
+"#;
+    let scene = load_str(text, "steady-fail", "steady-fail.toml", None, &[]).unwrap();
+    let summary = run(&scene, &options(&dir.join("out"))).unwrap();
+    let failure = summary
+        .failure
+        .as_deref()
+        .expect("one iteration cannot converge");
+    assert!(failure.starts_with("steady solve failed"), "{failure}");
+    assert_eq!(summary.newton_iterations, 1, "{failure}");
+    assert_eq!(summary.factorisations, 1, "{failure}");
+    assert!(summary.factor_s > 0.0 && summary.assemble_s > 0.0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 const SMALL: &str = r#"
 level = 1
 [mesh]

@@ -103,6 +103,18 @@ pub enum RunError {
     Harness(#[from] HarnessError),
 }
 
+/// A scene run's error inside a suite: the harness error it carries (a failed solve keeps
+/// its class), or the message of the others (output that cannot be written, a scene that
+/// cannot be set up).
+impl From<RunError> for HarnessError {
+    fn from(e: RunError) -> Self {
+        match e {
+            RunError::Harness(h) => h,
+            other => HarnessError::Other(other.to_string()),
+        }
+    }
+}
+
 fn io_error(path: &Path) -> impl Fn(io::Error) -> RunError + '_ {
     move |source| RunError::Io {
         path: path.display().to_string(),
@@ -1266,7 +1278,7 @@ fn run_steady(
         Ok(rep) => (None, rep),
         Err(e) => (
             Some(format!("steady solve failed: {e}")),
-            Default::default(),
+            e.report().cloned().unwrap_or_default(),
         ),
     };
     if failure.is_none() {

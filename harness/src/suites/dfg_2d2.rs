@@ -395,7 +395,7 @@ pub fn solve_level_with(cfg: &ShedConfig, progress: &Progress) -> Result<ShedVal
         }
     }
     let last = monitor.periods.last().copied().ok_or_else(|| {
-        HarnessError::Other(format!(
+        HarnessError::Failed(format!(
             "dfg-2d2 level {}: no full period of C_L by t = {:.2}",
             cfg.level, state.t
         ))

@@ -52,8 +52,7 @@ fn run_scene(
             progress: false,
             verbose,
         },
-    )
-    .map_err(|e| HarnessError::Other(e.to_string()))?;
+    )?;
     let text = std::fs::read_to_string(&summary.json)
         .map_err(|e| HarnessError::Other(format!("{}: {e}", summary.json.display())))?;
     let doc: Value = serde_json::from_str(&text).map_err(|e| HarnessError::Other(e.to_string()))?;

@@ -553,7 +553,7 @@ pub fn run_cell(cell: &Cell, verbose: bool) -> Result<CellRow, HarnessError> {
         &monitor,
     );
     let _ = std::fs::remove_dir_all(&out);
-    let summary = summary.map_err(|e| HarnessError::Other(e.to_string()))?;
+    let summary = summary?;
     let w = watch.into_inner();
     let (reason, failure) = match (&w.failed, &summary.failure) {
         (Some((r, m)), _) => (r.code(), m.clone()),
