@@ -511,6 +511,20 @@ pub fn export_matrix(level: usize, out: &Path, problem: &str) -> CliResult {
 /// The exit code of a run that stopped because a step could not be solved (bad input is 2).
 pub const EXIT_RUN_FAILED: u8 = 3;
 
+/// Whether a command's error is a failed computation
+/// ([`crate::common::HarnessError::is_failed_computation`]): exit [`EXIT_RUN_FAILED`], not
+/// 2. Looked for in the error itself and in a scene run's error that carries one.
+pub fn is_failed_computation(e: &(dyn std::error::Error + 'static)) -> bool {
+    use crate::scene::run::RunError;
+    if let Some(h) = e.downcast_ref::<crate::common::HarnessError>() {
+        return h.is_failed_computation();
+    }
+    matches!(
+        e.downcast_ref::<RunError>(),
+        Some(RunError::Harness(h)) if h.is_failed_computation()
+    )
+}
+
 /// `eulerfsi scenes`: the built-in scenes, one line each.
 pub fn list_scenes() -> CliResult {
     let rows = crate::scene::list_builtin();
@@ -1137,5 +1151,36 @@ mod sweep_tests {
             .starts_with("--scene:"));
         assert_eq!(parse_level_list("3..5").unwrap(), vec![3, 4, 5]);
         assert_eq!(parse_level_list("2,4").unwrap(), vec![2, 4]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::common::HarnessError;
+    use crate::scene::run::RunError;
+    use eulerfsi::linsolve::LinearSolverError;
+
+    /// A failed solve keeps exit 3 inside a scene run's error, as `eulerfsi run` returns
+    /// it, and when a suite takes the harness error back out of it; a scene that cannot be
+    /// set up stays refused input.
+    #[test]
+    fn a_scene_runs_failed_solve_is_a_failed_computation() {
+        let singular = || {
+            HarnessError::Linear(LinearSolverError::Singular {
+                solver: "faer",
+                detail: "zero pivot".into(),
+            })
+        };
+        assert!(is_failed_computation(&singular()));
+        let in_run = RunError::Harness(singular());
+        assert!(is_failed_computation(&in_run));
+        assert!(HarnessError::from(in_run).is_failed_computation());
+        let setup = || RunError::Setup {
+            scene: "s.toml".into(),
+            message: "diagnostics[0].at: outside the mesh".into(),
+        };
+        assert!(!is_failed_computation(&setup()));
+        assert!(!HarnessError::from(setup()).is_failed_computation());
     }
 }

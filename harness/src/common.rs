@@ -97,18 +97,6 @@ impl HarnessError {
     }
 }
 
-/// Whether a command's error is a failed computation ([`HarnessError::is_failed_computation`]),
-/// looked for in the error itself and in a scene run's error that carries one.
-pub fn is_failed_computation(e: &(dyn std::error::Error + 'static)) -> bool {
-    if let Some(h) = e.downcast_ref::<HarnessError>() {
-        return h.is_failed_computation();
-    }
-    matches!(
-        e.downcast_ref::<crate::scene::run::RunError>(),
-        Some(crate::scene::run::RunError::Harness(h)) if h.is_failed_computation()
-    )
-}
-
 /// A linear solver by name for systems on `dofs` ([`eulerfsi::discretisation::linear_solver`]:
 /// a back end such as `faer` or `umfpack`, optionally followed by `+sc` for the static
 /// condensation of the cell-interior Q2 dofs in front of it).
@@ -179,19 +167,5 @@ mod tests {
         };
         assert!(HarnessError::Newton(blew_up).is_failed_computation());
         assert!(HarnessError::Failed("no full period".into()).is_failed_computation());
-        // through a scene run's error, as `eulerfsi run` returns it, and back out of it
-        let singular = || LinearSolverError::Singular {
-            solver: "faer",
-            detail: "zero pivot".into(),
-        };
-        let in_run = crate::scene::run::RunError::Harness(HarnessError::Linear(singular()));
-        assert!(is_failed_computation(&in_run));
-        assert!(HarnessError::from(in_run).is_failed_computation());
-        let setup = crate::scene::run::RunError::Setup {
-            scene: "s.toml".into(),
-            message: "diagnostics[0].at: outside the mesh".into(),
-        };
-        assert!(!is_failed_computation(&setup));
-        assert!(!HarnessError::from(setup).is_failed_computation());
     }
 }

@@ -119,7 +119,7 @@ fn main() -> ExitCode {
                 source = s.source();
             }
             // a computation that failed is not refused input
-            if eulerfsi_harness::common::is_failed_computation(&*e) {
+            if cli::is_failed_computation(&*e) {
                 ExitCode::from(cli::EXIT_RUN_FAILED)
             } else {
                 ExitCode::from(2)
