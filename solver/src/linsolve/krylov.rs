@@ -41,7 +41,19 @@ pub struct GmresOutcome {
     /// rounding; the true residual is recomputed only at restarts).
     pub residual: f64,
     pub converged: bool,
+    /// Stopped before `max_iterations` because a whole restart cycle reduced the true
+    /// residual by less than [`STAGNATION_RATIO`] (the residual before and after it).
+    pub stagnated: Option<(f64, f64)>,
 }
+
+/// A restart cycle whose m iterations leave more than this fraction of the residual it
+/// started from has stalled, and FGMRES stops. With a fixed preconditioner the next cycle
+/// starts from almost the same residual, builds almost the same Krylov space and stalls the
+/// same way (restarted GMRES stagnates where the full method would not; Embree 2003, "The
+/// tortoise and the hare restart GMRES", SIAM Rev. 45): at a reduction of 1 % per cycle,
+/// the seven cycles of a 200-iteration budget would gain 7 % where the tolerance asks for
+/// orders of magnitude.
+pub const STAGNATION_RATIO: f64 = 0.99;
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
@@ -86,7 +98,9 @@ pub fn fgmres(
     let mut h = vec![vec![0.0; m + 1]; m];
     let mut rot = vec![(0.0, 0.0); m];
     let mut g = vec![0.0; m + 1];
+    let mut stagnated = None;
     while beta.is_finite() && beta > settings.tol && iterations < settings.max_iterations {
+        let cycle_start = beta;
         v.clear();
         z.clear();
         v.push(r.iter().map(|ri| ri / beta).collect());
@@ -155,11 +169,16 @@ pub fn fgmres(
             // a restart: from the true residual
             residual(x, &mut r)
         };
+        if k == m && beta > settings.tol && beta > STAGNATION_RATIO * cycle_start {
+            stagnated = Some((cycle_start, beta));
+            break;
+        }
     }
     Ok(GmresOutcome {
         iterations,
         residual: beta,
         converged: beta.is_finite() && beta <= settings.tol,
+        stagnated,
     })
 }
 
@@ -226,6 +245,43 @@ mod tests {
         )
         .unwrap();
         assert!(!out.converged && out.iterations == 2 && out.residual > tol);
+    }
+
+    /// The cyclic shift S eᵢ = eᵢ₊₁ (mod n) with b = e₁: every Krylov space of dimension
+    /// m < n is orthogonal to the solution's direction in the residual, so GMRES(m) makes no
+    /// progress at all (the classic stagnating example), and FGMRES stops after its first
+    /// cycle instead of running out its budget; full GMRES solves it in n iterations.
+    #[test]
+    fn a_restart_cycle_without_progress_stops_fgmres() {
+        let n = 8;
+        let shift = |v: &[f64], y: &mut [f64]| {
+            for i in 0..n {
+                y[(i + 1) % n] = v[i];
+            }
+        };
+        let mut b = vec![0.0; n];
+        b[0] = 1.0;
+        let settings = |restart| GmresSettings {
+            restart,
+            max_iterations: 200,
+            tol: 1e-12,
+        };
+        let mut x = vec![0.0; n];
+        let out = fgmres(&shift, &mut |_| Ok(()), &b, &mut x, &settings(3)).unwrap();
+        assert!(!out.converged, "{out:?}");
+        assert_eq!(
+            out.iterations, 3,
+            "one cycle, not the budget of 200: {out:?}"
+        );
+        let (before, after) = out.stagnated.expect("stagnation is reported");
+        assert!(
+            (before - 1.0).abs() < 1e-15 && (after - 1.0).abs() < 1e-12,
+            "{out:?}"
+        );
+        let mut x = vec![0.0; n];
+        let out = fgmres(&shift, &mut |_| Ok(()), &b, &mut x, &settings(n)).unwrap();
+        assert!(out.converged && out.stagnated.is_none(), "{out:?}");
+        assert_eq!(out.iterations, n, "{out:?}");
     }
 
     #[test]

@@ -156,8 +156,10 @@ impl Default for MultigridSettings {
 ///
 /// ("no convergence": FGMRES did not reach the tolerance in 200 iterations at the second
 /// Newton step; at level 5 a coarsest level of 1024 cells is the whole mesh.)
-/// At level 8 (1.5M unknowns, four levels) `mg-elastic` had not finished the step after
-/// 600 s: the coarse-level limit remains.
+/// At level 8 (1.5M unknowns, four levels) `mg-elastic` fails at the second Newton step:
+/// the first restart cycle of FGMRES takes the relative residual to 0.23, the next ones
+/// gain 0.4 % and less each, and FGMRES stops on that stagnation after 60 iterations
+/// (4.2 min, where running out the 200 took about 12): the coarse-level limit remains.
 pub const NAMES: [&str; 5] = ["mg", "mg-w", "mg-w1", "mg-cycles", "mg-elastic"];
 
 /// The settings a multigrid solver name stands for ([`NAMES`]).
@@ -1396,7 +1398,9 @@ impl LinearSolver for Multigrid {
         let work = &mut self.work;
         work.resize(levels.hierarchy.n_levels(), CycleWork::default());
         let history = &mut self.last_history;
-        let outcome: Result<usize, usize> = if bnorm == 0.0 {
+        // Err: the iterations, and the residuals before and after the last restart cycle
+        // where FGMRES stopped on stagnation
+        let outcome: Result<usize, (usize, Option<(f64, f64)>)> = if bnorm == 0.0 {
             Ok(0)
         } else {
             match settings.mode {
@@ -1411,7 +1415,7 @@ impl LinearSolver for Multigrid {
                     let mut k = 0;
                     loop {
                         if k == settings.max_iterations {
-                            break Err(k);
+                            break Err((k, None));
                         }
                         e.copy_from_slice(&r);
                         levels.apply_cycle(lu, work, renumbering, &mut e, cycle_b, cycle_x)?;
@@ -1425,7 +1429,7 @@ impl LinearSolver for Multigrid {
                         let rn = r.iter().map(|v| v * v).sum::<f64>().sqrt();
                         history.push(rn / bnorm);
                         if !rn.is_finite() {
-                            break Err(k);
+                            break Err((k, None));
                         }
                         if rn <= tol {
                             break Ok(k);
@@ -1449,7 +1453,7 @@ impl LinearSolver for Multigrid {
                     if out.converged {
                         Ok(out.iterations)
                     } else {
-                        Err(out.iterations)
+                        Err((out.iterations, out.stagnated))
                     }
                 }
             }
@@ -1461,15 +1465,23 @@ impl LinearSolver for Multigrid {
                 rhs.copy_from_slice(&x);
                 Ok(())
             }
-            Err(k) => {
+            Err((k, stagnated)) => {
                 self.last_iterations = k;
+                // the tolerance of this solve (the caller's target, if any), relative
+                let mut detail = format!(
+                    "no convergence to a relative residual of {:.1e} in {k} iterations",
+                    tol / bnorm
+                );
+                if let Some((before, after)) = stagnated {
+                    detail += &format!(
+                        " (stagnated: the last restart cycle took it from {:.2e} to {:.2e})",
+                        before / bnorm,
+                        after / bnorm
+                    );
+                }
                 Err(LinearSolverError::Backend {
                     solver: NAME,
-                    // the tolerance of this solve (the caller's target, if any), relative
-                    detail: format!(
-                        "no convergence to a relative residual of {:.1e} in {k} iterations",
-                        tol / bnorm
-                    ),
+                    detail,
                 })
             }
         }
