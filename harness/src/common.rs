@@ -77,13 +77,15 @@ impl HarnessError {
     /// gives the first exit code [`crate::cli::EXIT_RUN_FAILED`], the second 2.
     ///
     /// A linear solver's error on its own, outside Newton, is a failed computation only when
-    /// it is singular or out of memory: its other errors (an unknown name, a multigrid name
+    /// it is singular, out of memory or did not converge: its other errors (an unknown name, a multigrid name
     /// with `+sc`, a matrix of the wrong size) come from how it was asked for.
     pub fn is_failed_computation(&self) -> bool {
         let failed_solve = |e: &LinearSolverError| {
             matches!(
                 e,
-                LinearSolverError::Singular { .. } | LinearSolverError::OutOfMemory { .. }
+                LinearSolverError::Singular { .. }
+                    | LinearSolverError::OutOfMemory { .. }
+                    | LinearSolverError::NotConverged { .. }
             )
         };
         match self {
@@ -154,6 +156,11 @@ mod tests {
         assert!(HarnessError::Linear(singular).is_failed_computation());
         let unknown = LinearSolverError::Unknown("lu".into(), "faer, mg".into());
         assert!(!HarnessError::Linear(unknown).is_failed_computation());
+        let stalled = LinearSolverError::NotConverged {
+            solver: "mg",
+            detail: "no convergence to a relative residual of 1e-8 in 60 iterations".into(),
+        };
+        assert!(HarnessError::Linear(stalled).is_failed_computation());
         let dofs = eulerfsi::fem::dofmap::DofMap::new(
             &crate::setups::unit_square::MeshKind::Uniform.mesh(1),
             &eulerfsi::fem::dofmap::FieldSet::flow(),

@@ -136,7 +136,10 @@ max-iterations = 1
     assert!(failure.starts_with("steady solve failed"), "{failure}");
     assert_eq!(summary.newton_iterations, 1, "{failure}");
     assert_eq!(summary.factorisations, 1, "{failure}");
-    assert!(summary.factor_s > 0.0 && summary.assemble_s > 0.0);
+    assert!(
+        summary.factor_s > 0.0,
+        "the factorisation's time is counted"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

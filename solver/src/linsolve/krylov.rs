@@ -41,19 +41,24 @@ pub struct GmresOutcome {
     /// rounding; the true residual is recomputed only at restarts).
     pub residual: f64,
     pub converged: bool,
-    /// Stopped before `max_iterations` because a whole restart cycle reduced the true
-    /// residual by less than [`STAGNATION_RATIO`] (the residual before and after it).
+    /// Stopped before `max_iterations` because [`STALLED_CYCLES`] whole restart cycles in
+    /// a row each kept more than [`STAGNATION_RATIO`] of their residual: the residuals
+    /// before and after the last of them.
     pub stagnated: Option<(f64, f64)>,
 }
 
-/// A restart cycle whose m iterations leave more than this fraction of the residual it
-/// started from has stalled, and FGMRES stops. With a fixed preconditioner the next cycle
-/// starts from almost the same residual, builds almost the same Krylov space and stalls the
-/// same way (restarted GMRES stagnates where the full method would not; Embree 2003, "The
-/// tortoise and the hare restart GMRES", SIAM Rev. 45): at a reduction of 1 % per cycle,
-/// the seven cycles of a 200-iteration budget would gain 7 % where the tolerance asks for
-/// orders of magnitude.
+/// A restart cycle whose m iterations keep more than this fraction of the residual it
+/// started from has stalled; after [`STALLED_CYCLES`] such cycles in a row FGMRES stops.
+/// Restarted GMRES can stagnate where the full method would not, and its progress varies
+/// from cycle to cycle (Embree 2003, "The tortoise and the hare restart GMRES", SIAM Rev.
+/// 45), so one poor cycle is not enough. After two, a solve that needs orders of magnitude
+/// would need a turn of luck the remaining budget cannot wait for: at 1 % per cycle the
+/// seven cycles of a 200-iteration budget gain 7 %. A heuristic, measured on the elastic
+/// multigrid at level 8, whose cycles after the first gained 0.4 % and less each.
 pub const STAGNATION_RATIO: f64 = 0.99;
+
+/// Stalled restart cycles in a row after which FGMRES stops ([`STAGNATION_RATIO`]).
+pub const STALLED_CYCLES: usize = 2;
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
@@ -99,6 +104,7 @@ pub fn fgmres(
     let mut rot = vec![(0.0, 0.0); m];
     let mut g = vec![0.0; m + 1];
     let mut stagnated = None;
+    let mut stalled = 0;
     while beta.is_finite() && beta > settings.tol && iterations < settings.max_iterations {
         let cycle_start = beta;
         v.clear();
@@ -169,9 +175,17 @@ pub fn fgmres(
             // a restart: from the true residual
             residual(x, &mut r)
         };
-        if k == m && beta > settings.tol && beta > STAGNATION_RATIO * cycle_start {
-            stagnated = Some((cycle_start, beta));
-            break;
+        // a whole cycle, ended neither by convergence nor by the budget (then `beta` is the
+        // true residual recomputed for the restart, like `cycle_start`)
+        let restarted = k == m && beta > settings.tol && iterations < settings.max_iterations;
+        if restarted && beta > STAGNATION_RATIO * cycle_start {
+            stalled += 1;
+            if stalled == STALLED_CYCLES {
+                stagnated = Some((cycle_start, beta));
+                break;
+            }
+        } else {
+            stalled = 0;
         }
     }
     Ok(GmresOutcome {
@@ -249,8 +263,8 @@ mod tests {
 
     /// The cyclic shift S eᵢ = eᵢ₊₁ (mod n) with b = e₁: every Krylov space of dimension
     /// m < n is orthogonal to the solution's direction in the residual, so GMRES(m) makes no
-    /// progress at all (the classic stagnating example), and FGMRES stops after its first
-    /// cycle instead of running out its budget; full GMRES solves it in n iterations.
+    /// progress at all (the classic stagnating example), and FGMRES stops after two stalled
+    /// cycles instead of running out its budget; full GMRES solves it in n iterations.
     #[test]
     fn a_restart_cycle_without_progress_stops_fgmres() {
         let n = 8;
@@ -270,8 +284,8 @@ mod tests {
         let out = fgmres(&shift, &mut |_| Ok(()), &b, &mut x, &settings(3)).unwrap();
         assert!(!out.converged, "{out:?}");
         assert_eq!(
-            out.iterations, 3,
-            "one cycle, not the budget of 200: {out:?}"
+            out.iterations, 6,
+            "two cycles, not the budget of 200: {out:?}"
         );
         let (before, after) = out.stagnated.expect("stagnation is reported");
         assert!(

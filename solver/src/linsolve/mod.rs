@@ -28,6 +28,13 @@ pub enum LinearSolverError {
     OutOfMemory { solver: &'static str, n: usize },
     #[error("{solver}: solve called before a successful factorisation")]
     NotFactored { solver: &'static str },
+    /// An iterative solver that did not reach its tolerance: a failed computation, not a
+    /// solver asked for wrongly.
+    #[error("{solver}: {detail}")]
+    NotConverged {
+        solver: &'static str,
+        detail: String,
+    },
     #[error("{solver}: {detail}")]
     Backend {
         solver: &'static str,

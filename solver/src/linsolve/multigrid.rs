@@ -158,8 +158,8 @@ impl Default for MultigridSettings {
 /// Newton step; at level 5 a coarsest level of 1024 cells is the whole mesh.)
 /// At level 8 (1.5M unknowns, four levels) `mg-elastic` fails at the second Newton step:
 /// the first restart cycle of FGMRES takes the relative residual to 0.23, the next ones
-/// gain 0.4 % and less each, and FGMRES stops on that stagnation after 60 iterations
-/// (4.2 min, where running out the 200 took about 12): the coarse-level limit remains.
+/// gain 0.4 % and less each, and FGMRES stops on that stagnation after 90 iterations
+/// (where running out the 200 took about 12 min): the coarse-level limit remains.
 pub const NAMES: [&str; 5] = ["mg", "mg-w", "mg-w1", "mg-cycles", "mg-elastic"];
 
 /// The settings a multigrid solver name stands for ([`NAMES`]).
@@ -1479,7 +1479,7 @@ impl LinearSolver for Multigrid {
                         after / bnorm
                     );
                 }
-                Err(LinearSolverError::Backend {
+                Err(LinearSolverError::NotConverged {
                     solver: NAME,
                     detail,
                 })
