@@ -77,8 +77,9 @@ impl HarnessError {
     /// gives the first exit code [`crate::cli::EXIT_RUN_FAILED`], the second 2.
     ///
     /// A linear solver's error on its own, outside Newton, is a failed computation only when
-    /// it is singular, out of memory or did not converge: its other errors (an unknown name, a multigrid name
-    /// with `+sc`, a matrix of the wrong size) come from how it was asked for.
+    /// it is singular, out of memory or did not converge: its other errors (an unknown name,
+    /// a multigrid name with `+sc`, a matrix of the wrong size) come from how it was asked
+    /// for.
     pub fn is_failed_computation(&self) -> bool {
         let failed_solve = |e: &LinearSolverError| {
             matches!(

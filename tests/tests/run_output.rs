@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use eulerfsi_harness::cli::{run_scene, RunArgs};
 use eulerfsi_harness::scene::run::{run, RunOptions};
-use eulerfsi_harness::scene::{load_path, load_str};
+use eulerfsi_harness::scene::{load_path, load_str, resolve};
 use eulerfsi_tests::vtu::{read_pvd, read_vtu, VtuFile};
 
 fn scratch_dir(test: &str) -> PathBuf {
@@ -106,28 +106,14 @@ at = [0.5, 0.75]
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A steady Navier–Stokes solve capped at one Newton iteration fails; the run's summary
+/// The built-in steady Navier–Stokes channel capped at one Newton iteration fails; the run's summary
 /// still counts the iteration, the factorisation and the time it spent (a failed solve's
 /// cost is part of the run's cost, as it is for a failed time step).
 #[test]
 fn a_failed_steady_solve_counts_its_work() {
     let dir = scratch_dir("steady-failed");
-    let text = r#"
-level = 2
-[mesh]
-geometry = "unit-square"
-[physics]
-model = "navier-stokes"
-nu = 0.01
-[boundary]
-top = { type = "dirichlet", u = ["16*x^2*(1-x)^2", "0"] }
-left = { type = "no-slip" }
-right = { type = "no-slip" }
-bottom = { type = "no-slip" }
-[newton]
-max-iterations = 1
-"#;
-    let scene = load_str(text, "steady-fail", "steady-fail.toml", None, &[]).unwrap();
+    let sets = ["level=2", "newton.max-iterations=1", "output.vtk=false"].map(String::from);
+    let scene = resolve("channel", &sets).unwrap();
     let summary = run(&scene, &options(&dir.join("out"))).unwrap();
     let failure = summary
         .failure

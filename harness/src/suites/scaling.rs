@@ -11,8 +11,9 @@
 //!
 //! each with faer's LU (`faer+sc`), UMFPACK (`umfpack+sc`, when built with the feature) and
 //! the problem's multigrid ([`Problem::multigrid`]: FGMRES preconditioned by one Vanka cycle,
-//! to the relative residual [`SCALING_RELATIVE_RESIDUAL`]). Every (problem, solver, level) cell runs in a child process of the current
-//! executable (`eulerfsi scaling-cell`), so that its peak resident set (VmHWM of
+//! to the relative residual [`SCALING_RELATIVE_RESIDUAL`]). Every (problem, solver, level)
+//! cell runs in a child process of the current executable (`eulerfsi scaling-cell`), so
+//! that its peak resident set (VmHWM of
 //! `/proc/self/status`, read by the child at its end) is the cell's own; a fresh linear
 //! solver per cell, so the first Newton step pays the ordering or the multigrid set-up.
 //!
@@ -502,35 +503,38 @@ pub fn run(o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
                 ));
                 continue;
             }
-            if let Some(prev) = previous {
-                let estimate = prev * growth;
-                if estimate > budget_mib {
-                    skipped.push(format!(
-                        "{} {solver} level {level}: skipped, estimated peak {:.1} GiB (level {}'s \
-                         {:.1} GiB × {growth}) exceeds the budget of {:.1} GiB",
-                        p.name(),
+            // the level below's peak memory and time, grown by a level's factor, against
+            // their budgets: the first one exceeded skips this level and the finer ones
+            let memory = previous
+                .map(|prev| (prev * growth, prev))
+                .filter(|&(estimate, _)| estimate > budget_mib)
+                .map(|(estimate, prev)| {
+                    format!(
+                        "estimated peak {:.1} GiB (level {}'s {:.1} GiB × {growth}) exceeds the \
+                         budget of {:.1} GiB",
                         estimate / 1024.0,
                         level - 1,
                         prev / 1024.0,
                         budget_mib / 1024.0
-                    ));
-                    stopped = true;
-                    continue;
-                }
-            }
-            if let Some(prev) = previous_s {
-                let estimate = prev * time_growth;
-                if estimate > CELL_TIME_BUDGET_S {
-                    skipped.push(format!(
-                        "{} {solver} level {level}: skipped, estimated {estimate:.0} s (level \
-                         {}'s {prev:.1} s × {time_growth}) exceeds the budget of \
-                         {CELL_TIME_BUDGET_S} s per cell",
-                        p.name(),
-                        level - 1,
-                    ));
-                    stopped = true;
-                    continue;
-                }
+                    )
+                });
+            let time = previous_s
+                .map(|prev| (prev * time_growth, prev))
+                .filter(|&(estimate, _)| estimate > CELL_TIME_BUDGET_S)
+                .map(|(estimate, prev)| {
+                    format!(
+                        "estimated {estimate:.0} s (level {}'s {prev:.1} s × {time_growth}) \
+                         exceeds the budget of {CELL_TIME_BUDGET_S} s per cell",
+                        level - 1
+                    )
+                });
+            if let Some(why) = memory.or(time) {
+                skipped.push(format!(
+                    "{} {solver} level {level}: skipped, {why}",
+                    p.name()
+                ));
+                stopped = true;
+                continue;
             }
             let cell = match run_cell_isolated(*p, solver, level) {
                 Ok(c) => c,
@@ -658,8 +662,8 @@ pub fn run(o: &SuiteOptions) -> Result<SuiteResult, HarnessError> {
              / Newton steps, from Newton's timers; `s_per_unknown` = `step_s` / `ndof`; \
              `linear_iterations` = the solver's iterations per Newton step (multigrid: FGMRES \
              iterations with one Vanka cycle each, to ‖J δ + R‖ ≤ {SCALING_RELATIVE_RESIDUAL:e} \
-             ‖R‖; 0 for a direct solver); `peak_rss_mib` = the child's VmHWM (null when run inside a test binary). \
-             A cell whose peak memory, extrapolated from the level below (×{DIRECT_GROWTH} \
+             ‖R‖; 0 for a direct solver); `peak_rss_mib` = the child's VmHWM (null when run \
+             inside a test binary). A cell whose peak memory, extrapolated from the level below (×{DIRECT_GROWTH} \
              per level for LU, ×{MG_GROWTH} for multigrid), exceeds {MEMORY_BUDGET_GIB} GiB \
              (or the memory available) is skipped and named in `skipped`, and so is one whose \
              time, extrapolated the same way (×{DIRECT_TIME_GROWTH} for LU, ×{MG_TIME_GROWTH} \

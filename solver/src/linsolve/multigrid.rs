@@ -1713,14 +1713,18 @@ mod tests {
                 }
             })
             .collect();
-        let mut inv = a.clone();
         let (mut col, mut swaps) = (Vec::new(), Vec::new());
-        assert!(gauss_jordan_inverse(&mut inv, n, &mut col, &mut swaps));
-        let (am, im) = (
-            nalgebra::DMatrix::from_column_slice(n, n, &a),
-            nalgebra::DMatrix::from_column_slice(n, n, &inv),
-        );
-        let defect = (&am * &im - nalgebra::DMatrix::<f64>::identity(n, n)).amax();
+        // max |M M⁻¹ − I| of the inverse Gauss–Jordan gives, for the column-major n × n `m`
+        let mut inverse_defect = |m: &[f64], n: usize, swaps: &mut Vec<usize>| {
+            let mut inv = m.to_vec();
+            assert!(gauss_jordan_inverse(&mut inv, n, &mut col, swaps));
+            let (mm, im) = (
+                nalgebra::DMatrix::from_column_slice(n, n, m),
+                nalgebra::DMatrix::from_column_slice(n, n, &inv),
+            );
+            (&mm * &im - nalgebra::DMatrix::<f64>::identity(n, n)).amax()
+        };
+        let defect = inverse_defect(&a, n, &mut swaps);
         assert!(defect < 1e-13, "A A⁻¹ − I = {defect:e}");
         // an anti-diagonal-dominant 21 × 21 block (the size of a Q2/P1disc cell's): every
         // step interchanges rows, so the interchanges are undone in the right order
@@ -1736,14 +1740,8 @@ mod tests {
                 anti + ((i * 7 + j * 11) % 13) as f64 / 13.0 - 0.5
             })
             .collect();
-        let mut binv = b.clone();
-        assert!(gauss_jordan_inverse(&mut binv, n21, &mut col, &mut swaps));
+        let defect = inverse_defect(&b, n21, &mut swaps);
         assert!(swaps.iter().enumerate().filter(|(k, &p)| p != *k).count() >= 10);
-        let (bm, bim) = (
-            nalgebra::DMatrix::from_column_slice(n21, n21, &b),
-            nalgebra::DMatrix::from_column_slice(n21, n21, &binv),
-        );
-        let defect = (&bm * &bim - nalgebra::DMatrix::<f64>::identity(n21, n21)).amax();
         assert!(defect < 1e-13, "B B⁻¹ − I = {defect:e}");
         // two equal columns
         let mut singular = a.clone();
